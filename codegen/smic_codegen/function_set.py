@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
+from .conditioning import sigma_min_primary
 from .description import ModelDescription
 from .mechanics import christoffel, ldl_solve
 from .perturbation import blocks, compliance_and_scale, fast_matrices, sqrtm_spd
@@ -307,7 +308,10 @@ def build(d: ModelDescription) -> FunctionSet:
                                                               ca.mtimes(H12k.T, dyd))
         Zc_dot = (ca.mtimes(C["A"], Zc) + ca.mtimes(C["K1"], e) + ca.mtimes(C["K2"], ed)
                   + ca.mtimes(C["K3"], ef))
-        return dict(tau=tau, s=s, e=e, ed=ed, Zc_dot=Zc_dot, Is_dot=s, xd=xd)
+        # conditioning of the primary task rows for the recorder's DLS check (only the *_aux
+        # twins output it, so the stage functions do not compute it)
+        sigma = sigma_min_primary(Jk, w_sec)
+        return dict(tau=tau, s=s, e=e, ed=ed, Zc_dot=Zc_dot, Is_dot=s, xd=xd, sigma_min=sigma)
 
     x = S.x
     qx, vx = x[:nq], x[nq:nq + nv]
@@ -330,7 +334,7 @@ def build(d: ModelDescription) -> FunctionSet:
             vdot = ca.vertcat(road[2 * ny:], Thdd)
         xdot = ca.vertcat(f_qdot(qx, vx, p), vdot, ctl["Zc_dot"], ctl["Is_dot"])
         E = f_E(qx, vx, road, p)
-        aux = ca.vertcat(pe, Fn, tau, ctl["s"], ctl["e"], ctl["xd"], E)
+        aux = ca.vertcat(pe, Fn, tau, ctl["s"], ctl["e"], ctl["xd"], E, ctl["sigma_min"])
         return xdot, aux
 
     ins = [x, S.ref, S.road, p, S.pm, S.pc, S.pe, S.hold]
@@ -403,8 +407,12 @@ def build(d: ModelDescription) -> FunctionSet:
     fs.state_units = (cu + list(d.velocity_units) + list(d.task_units) + list(d.task_units))
     fs.aux_names = ([f"ee.{a}" for a in d.ee_axes] + ["f.contact"]
                     + [f"u.{c}" for c in vn[ny:]] + [f"s.{i}" for i in range(m)]
-                    + [f"e.{i}" for i in range(m)] + [f"xd.{i}" for i in range(m)] + ["energy"])
+                    + [f"e.{i}" for i in range(m)] + [f"xd.{i}" for i in range(m)] + ["energy"]
+                    + ["jac.sigma_min"])
     tau_units = ["N" if u == "m/s" else "N*m" for u in d.velocity_units[ny:]]
     fs.aux_units = (["m"] * de + ["N"] + tau_units + [u + "/s" for u in d.task_units]
-                    + list(d.task_units) + list(d.task_units) + ["J"])
+                    + list(d.task_units) + list(d.task_units) + ["J"]
+                    # SI values of mixed units (rows in m or rad, per m or rad of the slow
+                    # coordinates), the numbers k_m is added to: see conditioning.py
+                    + ["1"])
     return fs

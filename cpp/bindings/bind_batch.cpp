@@ -38,7 +38,7 @@ smic::RunConfig run_config(const smic::Model& model, const py::dict& kw, const p
   static const std::set<std::string> known = {
       "p", "pm", "pc", "pe", "ref_x0", "ref_v0", "blends", "F_d", "road_kind", "road_amp",
       "road_t0", "road_freq", "x0", "dt", "nsteps", "record_every", "integrator", "plant",
-      "control", "hold_every", "u_fixed", "state_bound", "nominal"};
+      "control", "hold_every", "u_fixed", "state_bound", "nominal", "min_dls_ratio"};
   for (auto item : kw) {
     const std::string k = py::str(item.first);
     if (!known.count(k))
@@ -46,7 +46,7 @@ smic::RunConfig run_config(const smic::Model& model, const py::dict& kw, const p
                             "' (the batch binding must learn every input of _core.simulate)");
   }
   for (const auto& k : known)
-    if (!kw.contains(k.c_str()) && k != "nominal")
+    if (!kw.contains(k.c_str()) && k != "nominal" && k != "min_dls_ratio")
       throw py::value_error("BatchJob.add: missing run input '" + k + "'");
   smic::RunConfig rc;
   auto arr = [&](const char* k) { return kw[k].cast<Array>(); };
@@ -58,7 +58,8 @@ smic::RunConfig run_config(const smic::Model& model, const py::dict& kw, const p
                         get<int>(kw, "integrator"), get<int>(kw, "plant"),
                         get<int>(kw, "control"), get<int>(kw, "hold_every"),
                         get<double>(kw, "state_bound"),
-                        kw.contains("nominal") ? get<bool>(kw, "nominal") : false};
+                        kw.contains("nominal") ? get<bool>(kw, "nominal") : false,
+                        kw.contains("min_dls_ratio") ? get<double>(kw, "min_dls_ratio") : 0.0};
   // the same translation as _core.simulate: a batch run gets exactly the single run's inputs
   rc.config = smic_py::make_run_data(model, in, rc.x0);
   rc.nsteps = in.nsteps;

@@ -78,10 +78,10 @@ py::dict simulate(const smic::Model& model, const Array& p, const Array& pm, con
                   double road_t0, double road_freq, const Array& x0, double dt,
                   std::int64_t nsteps, int record_every, int integrator, int plant,
                   int control, int hold_every, const Array& u_fixed, double state_bound,
-                  bool nominal) {
+                  bool nominal, double min_dls_ratio) {
   smic_py::RunArrays in{p, pm, pc, pe, ref_x0, ref_v0, blends, F_d, road_amp, x0, u_fixed,
                         road_kind, road_t0, road_freq, dt, nsteps, record_every, integrator,
-                        plant, control, hold_every, state_bound, nominal};
+                        plant, control, hold_every, state_bound, nominal, min_dls_ratio};
   std::vector<double> x;
   smic::Data d = smic_py::make_run_data(model, in, x);
 
@@ -156,3 +156,4 @@ PYBIND11_MODULE(_core, m) {
         "Run one closed-loop simulation (GIL released); returns a dict of arrays and status.");
   bind_batch(m);
 }
+        py::arg("min_dls_ratio") = 0.0,

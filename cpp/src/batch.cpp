@@ -46,6 +46,9 @@ void configure(const Data& s, Data& d) {
   d.hold_every = s.hold_every;
   d.u_fixed = s.u_fixed;
   d.state_bound = s.state_bound;
+  d.min_dls_ratio = s.min_dls_ratio;
+  d.dls_sigma = s.dls_sigma;
+  d.dls_k_m = s.dls_k_m;
 }
 
 namespace {

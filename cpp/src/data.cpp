@@ -13,6 +13,7 @@ const char* to_string(Status s) {
     case Status::kNonFinite: return "non-finite state";
     case Status::kStateBound: return "state bound exceeded";
     case Status::kEvalError: return "generated function error";
+    case Status::kIllConditioned: return "ill-conditioned task Jacobian";
   }
   return "unknown";
 }
@@ -75,6 +76,19 @@ void check(const Model& model, const Data& d) {
     if (b.kind != 0 && b.kind != 1)
       throw std::invalid_argument("Blend.kind must be 0 (velocity) or 1 (position), got " +
                                   std::to_string(b.kind));
+  }
+  if (!(d.min_dls_ratio >= 0.0 && d.min_dls_ratio < 1.0))  // also rejects NaN
+    throw std::invalid_argument("Data.min_dls_ratio must be in [0, 1) (0: off), got " +
+                                std::to_string(d.min_dls_ratio));
+  if (d.min_dls_ratio > 0.0) {
+    if (d.dls_sigma < 0 || d.dls_sigma >= model.naux)
+      throw std::invalid_argument("Data.dls_sigma (aux index of jac.sigma_min) " +
+                                  std::to_string(d.dls_sigma) + " outside [0, " +
+                                  std::to_string(model.naux) + ")");
+    if (d.dls_k_m < 0 || d.dls_k_m >= model.npc)
+      throw std::invalid_argument("Data.dls_k_m (index of k_m in pc) " +
+                                  std::to_string(d.dls_k_m) + " outside [0, " +
+                                  std::to_string(model.npc) + ")");
   }
 }
 

@@ -168,6 +168,21 @@ std::int64_t run(const Model& model, Data& d, std::int64_t nsteps, int sample_ev
         return true;  // not an evaluation error: the caller stops on the status
       }
     }
+    // the damped pseudo-inverse delivers only r = s^2 / (s^2 + k_m) of the commanded task motion
+    // in the worst direction: below the configured ratio the run stops (a singular J with
+    // k_m = 0 has r = 0)
+    if (d.min_dls_ratio > 0.0) {
+      const double s = d.aux[d.dls_sigma], s2 = s * s, den = s2 + d.pc[d.dls_k_m];
+      const double r = den > 0.0 ? s2 / den : 0.0;
+      if (r < d.min_dls_ratio) {
+        d.status = Status::kIllConditioned;
+        d.fail_step = d.nstep;
+        d.fail_time = d.t;
+        d.fail_index = model.nx + d.dls_sigma;
+        d.fail_value = s;
+        return true;
+      }
+    }
     sink(d.t, d.x.data(), d.aux.data());
     ++samples;
     return true;

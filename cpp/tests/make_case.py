@@ -2,8 +2,10 @@
 
 A case file is text, one record per line: ``key count v1 ... vcount`` (``model NAME`` first).
 The records are exactly :meth:`smic.simulate.RunInputs.core_kwargs` -- the arrays the Python
-binding passes to ``_core.simulate`` -- plus ``blend_cols`` (columns of ``blends``), so the C++
-tests run the scenarios the users run, with no parameter written twice.
+binding passes to ``_core.simulate`` -- plus ``blend_cols`` (columns of ``blends``) and, from the
+manifest, ``dls_sigma`` / ``dls_k_m`` (the aux index of ``jac.sigma_min`` and the offset of ``k_m``
+in ``pc``, which the binding looks up for the DLS check), so the C++ tests run the scenarios the
+users run, with no parameter written twice.
 
 Usage::
 
@@ -25,7 +27,13 @@ def write_case(path, cfg) -> Path:
     import smic
 
     run = smic.prepare(cfg)
+    model = smic.get_model(cfg.model)
     lines = [f"model {cfg.model}"]
+    nx = model.nq + model.nv + 2 * model.m
+    if "jac.sigma_min" in model.channels:
+        k_m = next(e for e in model.layouts["pc"]["entries"] if e["name"] == "k_m")
+        lines.append(f"dls_sigma 1 {model.channels.index('jac.sigma_min') - nx}")
+        lines.append(f"dls_k_m 1 {k_m['offset']}")
     for key, value in run.core_kwargs().items():
         a = np.asarray(value, dtype=float)
         if key == "blends":

@@ -211,6 +211,9 @@ smic::Data make_case_data(const smic::Model& model, const Case& c) {
   d.hold_every = static_cast<int>(c.scalar("hold_every"));
   d.state_bound = c.scalar("state_bound");
   if (c.v.count("nominal")) d.nominal = c.scalar("nominal") != 0.0;
+  if (c.v.count("min_dls_ratio")) d.min_dls_ratio = c.scalar("min_dls_ratio");
+  if (c.v.count("dls_sigma")) d.dls_sigma = static_cast<int>(c.scalar("dls_sigma"));
+  if (c.v.count("dls_k_m")) d.dls_k_m = static_cast<int>(c.scalar("dls_k_m"));
   smic::check(model, d);
   smic::reset(model, d, c.get("x0").data());
   return d;
@@ -426,6 +429,74 @@ void test_failure_is_reported(const smic::Model& model, const Case& c) {
   }
 }
 
+// DLS ratio r = s^2 / (s^2 + k_m) of every recorded sample (s = aux channel jac.sigma_min)
+std::vector<double> dls_ratios(const smic::Model& model, const Recording& r, int sigma,
+                               double k_m) {
+  std::vector<double> out;
+  for (std::int64_t i = 0; i < r.rows; ++i) {
+    const double s = r.out[i * model.nchan() + model.nx + sigma], s2 = s * s;
+    out.push_back(s2 + k_m > 0.0 ? s2 / (s2 + k_m) : 0.0);
+  }
+  return out;
+}
+
+void test_ill_conditioned_is_reported(const smic::Model& model, const Case& c) {
+  if (!c.v.count("dls_sigma")) {
+    CHECK(false, "the case file has no dls_sigma record (model without jac.sigma_min?)");
+    return;
+  }
+  const int sigma = static_cast<int>(c.scalar("dls_sigma"));
+  const std::int64_t nsteps = short_steps(c);
+  for (int rec : {1, 7}) {
+    // the run without the check, then a threshold between r(0) and the smallest r of the run,
+    // so that the first sample below it is inside the run
+    smic::Data d0 = make_case_data(model, c);
+    const Recording ref = run(model, d0, nsteps, rec);
+    CHECK(ref.status == smic::Status::kOk, "rec=%d: reference run status %s", rec,
+          smic::to_string(ref.status));
+    const double k_m = d0.pc[d0.dls_k_m];
+    const std::vector<double> r = dls_ratios(model, ref, sigma, k_m);
+    double r_min = r[0];
+    for (double v : r) r_min = v < r_min ? v : r_min;
+    CHECK(r_min < r[0], "rec=%d: r never drops below r(0) = %.17g; no threshold to test", rec,
+          r[0]);
+    if (!(r_min < r[0])) return;
+    const double thr = 0.5 * (r[0] + r_min);
+    std::int64_t first = 0;
+    while (!(r[first] < thr)) ++first;  // exists: r_min < thr
+    Case cc = c;
+    cc.v["min_dls_ratio"] = {thr};
+    smic::Data d = make_case_data(model, cc);
+    const std::int64_t cap = smic::record_rows(nsteps, rec);
+    Recording got;
+    got.t.assign(cap, 0.0);
+    got.out.assign(cap * model.nchan(), 0.0);
+    AllocCounter count;
+    got.rows = smic::simulate(model, d, nsteps, rec, got.t.data(), got.out.data(), cap);
+    count.stop();
+    CHECK(count.news() == 0 && count.heap() == 0, "rec=%d: %ld news, %ld heap allocations", rec,
+          count.news(), count.heap());
+    CHECK(d.status == smic::Status::kIllConditioned, "rec=%d: status %s", rec,
+          smic::to_string(d.status));
+    CHECK(std::string(smic::to_string(d.status)) == "ill-conditioned task Jacobian",
+          "name %s", smic::to_string(d.status));
+    CHECK(d.fail_step == first * rec, "rec=%d: fail_step %lld, first sample below %.17g is "
+          "step %lld", rec, static_cast<long long>(d.fail_step), thr,
+          static_cast<long long>(first * rec));
+    CHECK(d.fail_time == static_cast<double>(d.fail_step) * d.dt, "rec=%d: fail_time", rec);
+    CHECK(d.fail_index == model.nx + sigma, "rec=%d: fail_index %d", rec, d.fail_index);
+    CHECK(d.fail_value == ref.out[first * model.nchan() + model.nx + sigma],
+          "rec=%d: fail_value %.17g", rec, d.fail_value);
+    CHECK(got.rows == first, "rec=%d: %lld rows kept, expected %lld", rec,
+          static_cast<long long>(got.rows), static_cast<long long>(first));
+    // the kept samples are exactly those of the unchecked run (the check changes nothing else)
+    const std::size_t n = static_cast<std::size_t>(got.rows) * model.nchan();
+    CHECK(n <= ref.out.size() &&
+              std::memcmp(got.out.data(), ref.out.data(), n * sizeof(double)) == 0,
+          "rec=%d: kept rows differ from the unchecked run", rec);
+  }
+}
+
 void test_bad_sizes_throw(const smic::Model& model, const Case& c) {
   const smic::Data good = make_case_data(model, c);
   auto bad = [&](auto mutate) {
@@ -455,6 +526,19 @@ void test_bad_sizes_throw(const smic::Model& model, const Case& c) {
           d.blends.push_back(b);
         }),
         "blend kind 7 accepted");
+  CHECK(bad([](smic::Data& d) { d.min_dls_ratio = 1.0; }), "min_dls_ratio = 1 accepted");
+  CHECK(bad([](smic::Data& d) { d.min_dls_ratio = -0.1; }), "min_dls_ratio = -0.1 accepted");
+  CHECK(bad([](smic::Data& d) { d.min_dls_ratio = std::nan(""); }), "min_dls_ratio = nan");
+  CHECK(bad([&](smic::Data& d) {
+          d.min_dls_ratio = 0.5;
+          d.dls_sigma = model.naux;
+        }),
+        "dls_sigma = naux accepted");
+  CHECK(bad([&](smic::Data& d) {
+          d.min_dls_ratio = 0.5;
+          d.dls_k_m = -1;
+        }),
+        "dls_k_m = -1 accepted with the check on");
   CHECK(throws_invalid_argument([] { smic::get_model("no-such-model"); }),
         "unknown model name did not throw");
   try {
@@ -476,6 +560,7 @@ const Group kGroups[] = {
     {"deterministic_repeat_and_reset", test_deterministic_repeat_and_reset},
     {"deterministic_threads", test_deterministic_threads},
     {"failure_is_reported", test_failure_is_reported},
+    {"ill_conditioned_is_reported", test_ill_conditioned_is_reported},
     {"bad_sizes_throw", test_bad_sizes_throw},
 };
 }  // namespace

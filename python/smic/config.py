@@ -464,6 +464,13 @@ class SimConfig:
 
     @staticmethod
     def from_dict(path, d, model) -> "SimConfig":
+    min_dls_ratio : float
+        In [0, 1); 0 (default) = off.  At every recorded sample the run stops with status
+        ``"ill-conditioned task Jacobian"`` (code 4) when the damped pseudo-inverse (24) delivers
+        less than this fraction of the commanded task motion in its worst direction:
+        ``r = s^2 / (s^2 + controller.k_m) < min_dls_ratio`` with ``s`` the smallest singular
+        value of the task Jacobian on the primary rows (channel ``jac.sigma_min``).  E.g. 0.5
+        stops once ``s < sqrt(k_m)``.  With ``k_m = 0`` the ratio is 1 unless J is singular.
         _check_keys(path, d, [f.name for f in fields(SimConfig)])
         dt = _number(f"{path}.dt", d.get("dt", 2e-4), 0.0, strict=True, unit="s")
         tf = _number(f"{path}.t_final", d.get("t_final", 8.0), 0.0, strict=True, unit="s")
@@ -476,6 +483,7 @@ class SimConfig:
         cp = _number(f"{path}.control_period", d.get("control_period", 0.0), 0.0, unit="s")
         if cp / dt > MAX_STEPS:
             raise ConfigError(f"{path}.control_period = {cp}: at most {MAX_STEPS:.0e} steps of "
+    min_dls_ratio: float = 0.0
                               f"{path}.dt = {dt}")
         if cp > 0 and abs(cp / dt - round(cp / dt)) > 1e-9 * max(1.0, cp / dt):
             raise ConfigError(f"{path}.control_period = {cp}: must be a whole multiple of "
@@ -509,7 +517,12 @@ class SimConfig:
                               f"take {size / 1024**3:.3g} GiB (at most "
                               f"{MAX_RECORD_BYTES / 1024**3:g} GiB); use record_every >= {need}")
         return cfg
+            min_dls_ratio=_number(f"{path}.min_dls_ratio", d.get("min_dls_ratio", 0.0)),
 
+        if not 0.0 <= cfg.min_dls_ratio < 1.0:  # r = s^2 / (s^2 + k_m) < 1: 1 would always fail
+            raise ConfigError(f"{path}.min_dls_ratio = {cfg.min_dls_ratio}: must be in [0, 1) "
+                              "(0: off; the fraction of the commanded task motion the damped "
+                              "pseudo-inverse must deliver)")
 
 SECTIONS = ("plant", "controller", "task", "environment", "sim")
 

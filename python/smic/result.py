@@ -18,14 +18,20 @@ class SimResult:
         Recorded channels, one column per name in ``channels``.
     channels : tuple of str
         Channel names: ``q.<coord>``, ``qd.<coord>``, ``zc.<i>``, ``is.<i>``, ``ee.x``, ``ee.y``,
-        ``f.contact``, ``u.<slow coord>``, ``s.<i>``, ``e.<i>``, ``xd.<i>``, ``energy``.
+        ``f.contact``, ``u.<slow coord>``, ``s.<i>``, ``e.<i>``, ``xd.<i>``, ``energy``,
+        ``jac.sigma_min`` (smallest singular value of the task Jacobian on the primary rows).
     units : tuple of str
         Unit of each channel.
     success : bool
     status : str
-        ``"ok"``, ``"non-finite state"``, ``"state bound exceeded"``, ...
+        ``"ok"``, ``"non-finite state"``, ``"state bound exceeded"``, ``"generated function
+        error"``, ``"ill-conditioned task Jacobian"`` (``sim.min_dls_ratio``).
     message : str
         Human-readable outcome; on failure it says at which step, time and state component.
+    fail : dict or None
+        On failure: ``step``, ``time`` [s], ``channel`` (the state or output channel that failed
+        first) and its ``value``; for ``"ill-conditioned task Jacobian"`` also ``dls_ratio``,
+        ``r = s^2 / (s^2 + k_m)`` of ``s = value`` (channel ``jac.sigma_min``).
     config : Config
         The resolved configuration of the run.
     meta : mapping
@@ -63,10 +69,21 @@ class SimResult:
                     "value": (float(out["fail_value"]) if "fail_value" in out
                               else float(out["fail_state"][idx]) if 0 <= idx < len(out["fail_state"])
                               else None)}
-            msg = (f"{out['status_name']} at step {out['fail_step']} (t = {out['fail_time']:.6g} s) "
-                   f"in {comp} = {fail['value']!r}; the trajectory up to the last good sample "
-                   f"(t = {out['time'][-1] if len(out['time']) else 0:.6g} s) is kept. "
-                   f"A smaller sim.dt or softer gains may help.")
+            kept = (f"the trajectory up to the last good sample "
+                    f"(t = {out['time'][-1] if len(out['time']) else 0:.6g} s) is kept.")
+            where = (f"{out['status_name']} at step {out['fail_step']} "
+                     f"(t = {out['fail_time']:.6g} s) in {comp} = {fail['value']!r}")
+            if out["status"] == 4:  # ill-conditioned task Jacobian: r of the recorded sigma_min
+                s2, k_m = fail["value"] ** 2, cfg.controller.k_m
+                fail["dls_ratio"] = s2 / (s2 + k_m) if s2 + k_m > 0 else 0.0
+                msg = (f"{where}: the damped pseudo-inverse delivers only r = s^2 / (s^2 + k_m) "
+                       f"= {fail['dls_ratio']:.4g} of the commanded task motion in its worst "
+                       f"direction, below sim.min_dls_ratio = {cfg.sim.min_dls_ratio:g} "
+                       f"(controller.k_m = {k_m:g}); {kept} Keep the reference away from "
+                       "singular configurations (inside the workspace) or lower "
+                       "sim.min_dls_ratio.")
+            else:
+                msg = f"{where}; {kept} A smaller sim.dt or softer gains may help."
         meta = dict(meta, smic_version=__version__)
         return cls(out["time"], out["data"], names, model.channel_units, ok, out["status_name"],
                    msg, cfg, meta, fail)

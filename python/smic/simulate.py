@@ -86,6 +86,7 @@ class RunInputs:
     u_fixed: np.ndarray
     state_bound: float
     nominal: bool
+    min_dls_ratio: float  # ill-conditioned task Jacobian check (status 4); 0: off
     meta: dict
 
     def core_kwargs(self) -> dict:
@@ -255,6 +256,7 @@ def prepare(cfg: Config) -> RunInputs:
                  and cfg.controller.slow_configuration == "measured"
                  and cfg.controller.fast == "none" and cfg.controller.law == "smic"
                  and not cfg.task.secondary),
+        min_dls_ratio=sim.min_dls_ratio,
         meta=meta,
     )
 

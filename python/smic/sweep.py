@@ -60,7 +60,8 @@ if tuple(METRICS) != tuple(_core.METRIC_NAMES):  # pragma: no cover - build cons
                       f"{tuple(METRICS)}; rebuild smic")
 
 _STATUS = {0: "ok", 1: "non-finite state", 2: "state bound exceeded",
-           3: "generated function error", _core.RUN_CANCELLED: "cancelled"}
+           3: "generated function error", 4: "ill-conditioned task Jacobian",
+           _core.RUN_CANCELLED: "cancelled"}
 _CONFIG_ERROR = -1  # status code of a point whose configuration is invalid
 _PREPARE_ERROR = -2  # status code of a point whose inputs could not be computed (prepare)
 _STATUS[_CONFIG_ERROR] = "config error"
@@ -707,7 +708,8 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     pandas.DataFrame
         One row per run (index ``run``): the swept paths, the metric columns (SI units,
         ``df.attrs["units"]``), ``status`` (``"ok"``, ``"non-finite state"``, ``"state bound
-        exceeded"``, ``"generated function error"``, ``"config error"``, ``"cancelled"``),
+        exceeded"``, ``"generated function error"``, ``"ill-conditioned task Jacobian"``
+        (``sim.min_dls_ratio``), ``"config error"``, ``"cancelled"``),
         ``success``, ``steps``, ``fail_step`` (-1 if none), ``fail_time`` [s] and ``message``
         (``"prepare error"``: computing the run's inputs raised, e.g. no static equilibrium).
         ``df.attrs`` holds the provenance (smic version, model, codegen content hash, base

@@ -14,6 +14,8 @@ enum class Status : int {
   kNonFinite = 1,   ///< a state component became NaN or Inf
   kStateBound = 2,  ///< a state component left |x_i| <= state_bound
   kEvalError = 3,   ///< a generated function returned an error code
+  kIllConditioned = 4,  ///< at a sample, the DLS ratio s^2/(s^2 + k_m) of the task Jacobian
+                        ///< (s = aux channel jac.sigma_min) fell below Data::min_dls_ratio
 };
 
 /// Human-readable name of a status.
@@ -70,6 +72,11 @@ struct Data {
   int hold_every = 1;             // ZOH period in steps
   std::vector<double> u_fixed;    // torque for ControlMode::kFixed (nu)
   double state_bound = 1e6;       // divergence bound on |x_i|
+  // ill-conditioned task Jacobian (Status::kIllConditioned), checked at every sample: stop when
+  // r = s^2 / (s^2 + k_m) < min_dls_ratio, s = aux[dls_sigma] (jac.sigma_min), k_m = pc[dls_k_m]
+  double min_dls_ratio = 0.0;  // in [0, 1); 0: off
+  int dls_sigma = -1;          // aux index of jac.sigma_min (needed when min_dls_ratio > 0)
+  int dls_k_m = -1;            // index of k_m in pc (needed when min_dls_ratio > 0)
 
   // ---- state (written by step) ----
   double t = 0.0;           // time [s]

@@ -33,7 +33,8 @@ class SampleSink {
 /// THE run loop (single runs and batches): `nsteps` steps of `step`, sampling [x, aux] at t = 0
 /// and every `sample_every` steps into `sink`.  Stops at the first failure (the failing state
 /// is not sampled; data.fail_* say where; an aux evaluation error sets kEvalError at that
-/// step).  If `cancel` is non-null it is polled every 64 steps and the run stops early when it
+/// step; a non-finite aux channel kNonFinite and, with data.min_dls_ratio > 0, a DLS ratio
+/// below it kIllConditioned, both at the sampled step, which is then not handed on).  If `cancel` is non-null it is polled every 64 steps and the run stops early when it
 /// is set (status stays kOk, data.nstep < nsteps).  Returns the number of samples taken.
 std::int64_t run(const Model& model, Data& data, std::int64_t nsteps, int sample_every,
                  SampleSink& sink, const std::atomic<bool>* cancel = nullptr);
