@@ -12,74 +12,58 @@ As a kinematic tree (x up, the plane is x-y, gravity along -y): world -PX(x)-> v
 
 from __future__ import annotations
 
-import casadi as ca
+from ..spec import (BodySpec, EndEffectorSpec, FlexibleSpec, JointSpec, ModelSpec, Parameter,
+                    SpringSpec, TaskRowSpec)
 
-from ..description import Coordinate, ModelDescription
-from ..schema import Layout, Param
-from ..tree import Body, Joint, Tree
+SPEC = ModelSpec(
+    name="model1",
+    doc="2-DOF planar arm on a 1-DOF moving base with a flexible vertical coupling (spec §2)",
+    parameters=(
+        Parameter("m_v", 5.0, "kg", "vehicle mass (moves in x only)", 0.0, True),
+        Parameter("m_b", 2.5, "kg", "base platform mass (moves in x and y)", 0.0, True),
+        Parameter("m1", 1.0, "kg", "link 1 mass", 0.0, True),
+        Parameter("m2", 1.0, "kg", "link 2 mass", 0.0, True),
+        Parameter("L1", 0.5, "m", "link 1 length (COM at L1/2)", 0.0, True),
+        Parameter("L2", 0.5, "m", "link 2 length (COM at L2/2)", 0.0, True),
+        Parameter("I1", 0.125, "kg*m^2", "link 1 inertia about its COM", 0.0, True),
+        Parameter("I2", 0.125, "kg*m^2", "link 2 inertia about its COM", 0.0, True),
+        Parameter("k", 2000.0, "N/m", "base spring stiffness", 0.0, True),
+        Parameter("c", 100.0, "N*s/m", "base damper", 0.0, False),
+        Parameter("g", 9.81, "m/s^2", "gravitational acceleration (along -y)", 0.0, False),
+    ),
+    gravity=(0, "-g", 0),
+    # world -PX(x)-> vehicle -PY(y)-> platform -RZ(theta1)-> link 1 -RZ(theta2)-> link 2
+    joints=(
+        JointSpec("x", "prismatic", "x", doc="vehicle and platform horizontal position"),
+        JointSpec("y", "prismatic", "y", parent="x",
+                  doc="platform vertical position from the spring free length"),
+        JointSpec("theta1", "revolute", "z", parent="y",
+                  doc="link 1 angle from +x, counter-clockwise"),  # [A-1.1] on the platform
+        JointSpec("theta2", "revolute", "z", parent="theta1", origin=("L1", 0, 0),
+                  doc="link 2 angle relative to link 1"),
+    ),
+    bodies=(
+        BodySpec("x", "m_v", name="vehicle"),
+        BodySpec("y", "m_b", name="platform"),  # a point mass riding on the vehicle [A-1.4]
+        # COMs at mid-link, inertias about the COM [A-1.3]
+        BodySpec("theta1", "m1", com=("L1/2", 0, 0), inertia=(0, 0, "I1"), name="link1"),
+        BodySpec("theta2", "m2", com=("L2/2", 0, 0), inertia=(0, 0, "I2"), name="link2"),
+    ),
+    flexible=FlexibleSpec(coordinates=("y",),
+                          springs=(SpringSpec("y", stiffness=("k",), damping="c"),)),
+    end_effector=EndEffectorSpec("theta2", point=("L2", 0, 0), axes=("x", "y")),
+    # [D-2]: the end effector augmented with the base position; task force F = [F_x, F_y, 0]
+    task=(
+        TaskRowSpec("x_e", "ee.x", "m"),
+        TaskRowSpec("y_e", "ee.y", "m"),
+        TaskRowSpec("x_b", "x", "m"),
+    ),
+    emit_coriolis_matrix=True,
+)
 
 
-def _diag(a, b, c):
-    return ca.diag(ca.vertcat(a, b, c))
+def Model1():
+    """The model-1 description (a :class:`~smic_codegen.spec_model.SpecDescription`)."""
+    from ..spec_model import SpecDescription
 
-
-class Model1(ModelDescription):
-    name = "model1"
-    doc = "2-DOF planar arm on a 1-DOF moving base with a flexible vertical coupling (spec §2)"
-    coordinates = (
-        Coordinate("y", "m", "platform vertical position from the spring free length"),
-        Coordinate("x", "m", "vehicle and platform horizontal position"),
-        Coordinate("theta1", "rad", "link 1 angle from +x, counter-clockwise"),
-        Coordinate("theta2", "rad", "link 2 angle relative to link 1"),
-    )
-    n_flexible = 1
-    plant = Layout(
-        "p",
-        [
-            Param("m_v", (), 5.0, "kg", "vehicle mass (moves in x only)", 0.0, True),
-            Param("m_b", (), 2.5, "kg", "base platform mass (moves in x and y)", 0.0, True),
-            Param("m1", (), 1.0, "kg", "link 1 mass", 0.0, True),
-            Param("m2", (), 1.0, "kg", "link 2 mass", 0.0, True),
-            Param("L1", (), 0.5, "m", "link 1 length (COM at L1/2)", 0.0, True),
-            Param("L2", (), 0.5, "m", "link 2 length (COM at L2/2)", 0.0, True),
-            Param("I1", (), 0.125, "kg*m^2", "link 1 inertia about its COM", 0.0, True),
-            Param("I2", (), 0.125, "kg*m^2", "link 2 inertia about its COM", 0.0, True),
-            Param("k", (), 2000.0, "N/m", "base spring stiffness", 0.0, True),
-            Param("c", (), 100.0, "N*s/m", "base damper", 0.0, False),
-            Param("g", (), 9.81, "m/s^2", "gravitational acceleration (along -y)", 0.0, False),
-        ],
-    )
-    task_rows = ("x_e", "y_e", "x_b")  # [D-2]: end effector augmented with the base position
-    task_units = ("m", "m", "m")
-    ee_axes = ("x", "y")
-    # task force F = [F_x, F_y, 0] from the world force (F_x, F_y) the robot exerts
-    force_map = ((1.0, 0.0), (0.0, 1.0), (0.0, 0.0))
-
-    def tree(self, P):
-        L1 = P["L1"]
-        joints = [
-            Joint("x", 1, "PX"),
-            Joint("y", 0, "PY", parent="x"),
-            Joint("theta1", 2, "RZ", parent="y"),
-            Joint("theta2", 3, "RZ", parent="theta1", translation=ca.vertcat(L1, 0, 0)),
-        ]
-        bodies = [
-            Body("x", P["m_v"]),
-            Body("y", P["m_b"]),
-            Body("theta1", P["m1"], ca.vertcat(P["L1"] / 2, 0, 0), _diag(0, 0, P["I1"])),
-            Body("theta2", P["m2"], ca.vertcat(P["L2"] / 2, 0, 0), _diag(0, 0, P["I2"])),
-        ]
-        return Tree(joints, bodies, ca.vertcat(0, -P["g"], 0))
-
-    def spring_potential(self, dy, P):
-        return 0.5 * P["k"] * dy[0] ** 2
-
-    def damping_function(self, dy, dyd, P):
-        return 0.5 * P["c"] * dyd[0] ** 2
-
-    def end_effector(self, q, P):
-        return self.tree(P).point(q, "theta2", ca.vertcat(P["L2"], 0, 0))[:2]
-
-    def task(self, q, P):
-        pe = self.end_effector(q, P)
-        return ca.vertcat(pe[0], pe[1], q[1])
+    return SpecDescription(SPEC)

@@ -1,0 +1,501 @@
+"""URDF import: the arm of a robot as smic ``[[joints]]`` / ``[[bodies]]`` tables.
+
+:func:`load_urdf` reads the dynamics-relevant subset of a URDF file and returns the joint and
+body dicts of the smic model description format (``ModelSpec``), mounted on a frame of the
+description.  The URDF numbers become numeric constants of the generated code; only the mount
+origin may be an expression over the model's parameters.
+
+What is read
+------------
+* ``<joint type="revolute|continuous|prismatic|fixed">`` with ``<origin xyz rpy>``,
+  ``<axis xyz>``, ``<parent link>``, ``<child link>`` (``<limit>``, ``<dynamics>``,
+  ``<safety_controller>``, ``<calibration>`` are ignored: they are not part of M, C, G).
+  ``continuous`` is a revolute joint (one angle coordinate, not Pinocchio's (cos, sin) pair).
+* ``<link>`` with ``<inertial>``: ``<origin xyz rpy>``, ``<mass value>``, ``<inertia ixx ...
+  izz>`` (about the COM, in the rotated inertial frame).  ``<visual>``/``<collision>``, materials,
+  ``<transmission>``, ``<gazebo>`` and meshes are ignored.
+* Rejected with :class:`UrdfError` (a ``ValueError``, a ``SpecError`` when that exists):
+  ``floating`` and ``planar`` joints (the base of a smic model is the description's flexible
+  coordinates / ``[base]``), ``<mimic>``, several root links, kinematic loops, references to
+  missing links, non-finite or malformed numbers, a zero axis, a negative mass and an inertia
+  that is not positive definite (an all-zero inertia, i.e. a point mass or a massless link, is
+  allowed).
+
+How URDF frames become smic joint frames
+----------------------------------------
+URDF: ``child link = parent link * T(xyz, Rz Ry Rx(rpy)) * Rot(axis, q)``; smic joints move
+about a principal axis of their own frame.  For an axis ``a`` that is not ``+-x/y/z`` the smic
+joint frame is the URDF child frame times a constant rotation ``C`` (the smallest rotation that
+maps the principal axis nearest to ``a`` onto ``a``): ``child * C = parent * T * C * Rot(e, q)``
+since ``Rot(a, q) C = C Rot(C^T a, q)`` and ``C^T a = e``.  Inertial data and the origins of the
+child's own child joints are then expressed in that frame (``I' = R I R^T``).  A ``fixed`` joint
+adds no coordinate: its child link's inertia becomes one more body on the parent's smic joint
+frame (with the composed transform), and so on for a chain of fixed joints.
+
+Why ElementTree, not yourdfpy or Pinocchio at run time
+------------------------------------------------------
+The subset a dynamics model needs is a few elements and attributes; the standard library parses
+it with no new run-time dependency (Pinocchio is a large compiled wheel, yourdfpy pulls trimesh
+and lxml for meshes smic never uses), and the import gives smic's own error messages naming the
+URDF element and attribute.  Pinocchio stays the test oracle (``tests/test_urdf.py``), which
+keeps the two implementations independent.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import numpy as np
+
+try:  # the spec module's error class, when it exists and is importable (no import cycle)
+    from .spec import SpecError as _ErrorBase
+except ImportError:  # pragma: no cover - depends on which modules exist
+    _ErrorBase = ValueError
+
+__all__ = ["UrdfError", "link_frames", "load_urdf", "rpy_matrix"]
+
+
+class UrdfError(_ErrorBase):
+    """A URDF the importer cannot turn into a smic description (a ``ValueError``)."""
+
+
+_AXIS_NAMES = ("x", "y", "z")
+_SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
+#: components of a normalised axis smaller than this are treated as zero (principal axis)
+_AXIS_SNAP = 1e-12
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """URDF rotation ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    Parameters
+    ----------
+    rpy : sequence of 3 float
+        Roll, pitch, yaw [rad].
+
+    Returns
+    -------
+    ndarray (3, 3)
+    """
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), \
+        math.sin(y)
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return Rz @ Ry @ Rx
+
+
+# --- parsed URDF ---------------------------------------------------------------------------------
+
+@dataclass
+class _Link:
+    name: str
+    mass: float = 0.0
+    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))  # link frame, at COM
+
+
+@dataclass
+class _Joint:
+    name: str
+    type: str  # revolute | prismatic | fixed
+    parent: str
+    child: str
+    xyz: np.ndarray
+    R: np.ndarray
+    axis: np.ndarray  # unit vector in the child (= joint) frame
+
+
+def _where(elem_desc: str, tag: str, attr: str) -> str:
+    return f"URDF {elem_desc} <{tag} {attr}=...>"
+
+
+def _numbers(text, n: int, where: str) -> np.ndarray:
+    """``n`` finite floats from a whitespace-separated attribute value."""
+    if text is None:
+        raise UrdfError(f"{where}: missing attribute (expected {n} numbers)")
+    parts = text.split()
+    if len(parts) != n:
+        raise UrdfError(f"{where}: got {text!r}, expected {n} numbers separated by spaces")
+    try:
+        vals = np.array([float(s) for s in parts])
+    except ValueError:
+        raise UrdfError(f"{where}: got {text!r}, which is not {n} numbers") from None
+    if not np.all(np.isfinite(vals)):
+        raise UrdfError(f"{where}: got {text!r}; every number must be finite")
+    return vals
+
+
+def _origin(parent_elem, desc: str):
+    """Translation and rotation of an ``<origin xyz rpy>`` child (identity if absent)."""
+    o = parent_elem.find("origin")
+    if o is None:
+        return np.zeros(3), np.eye(3)
+    xyz = _numbers(o.get("xyz", "0 0 0"), 3, _where(desc, "origin", "xyz"))
+    rpy = _numbers(o.get("rpy", "0 0 0"), 3, _where(desc, "origin", "rpy"))
+    return xyz, rpy_matrix(rpy)
+
+
+def _parse_link(el) -> _Link:
+    name = el.get("name")
+    if not name:
+        raise UrdfError("URDF <link>: missing attribute name")
+    link = _Link(name)
+    inertials = el.findall("inertial")
+    if len(inertials) > 1:
+        raise UrdfError(f'URDF link "{name}": {len(inertials)} <inertial> elements; at most one')
+    if not inertials:
+        return link  # massless (a frame only)
+    ine = inertials[0]
+    desc = f'link "{name}" <inertial>'
+    xyz, R = _origin(ine, desc)
+    m_el = ine.find("mass")
+    if m_el is None:
+        raise UrdfError(f"URDF {desc}: missing <mass value=...>")
+    mass = float(_numbers(m_el.get("value"), 1, _where(desc, "mass", "value"))[0])
+    if mass < 0:
+        raise UrdfError(f"{_where(desc, 'mass', 'value')}: got {mass!r}; the mass must be >= 0")
+    i_el = ine.find("inertia")
+    if i_el is None:
+        raise UrdfError(f"URDF {desc}: missing <inertia ixx=... ixy=... ixz=... iyy=... iyz=... "
+                        "izz=...>")
+    v = {k: float(_numbers(i_el.get(k), 1, _where(desc, "inertia", k))[0])
+         for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    I = np.array([[v["ixx"], v["ixy"], v["ixz"]],
+                  [v["ixy"], v["iyy"], v["iyz"]],
+                  [v["ixz"], v["iyz"], v["izz"]]])
+    if np.any(I != 0.0):
+        ev = np.linalg.eigvalsh(I)
+        if ev[0] <= 1e-12 * max(ev[-1], 0.0) or ev[-1] <= 0.0:
+            raise UrdfError(
+                f"{_where(desc, 'inertia', 'ixx..izz')}: the inertia matrix is not positive "
+                f"definite (eigenvalues {ev.tolist()}); give a positive definite inertia about "
+                "the COM, or all zeros for a point mass / massless link")
+    link.mass = float(mass)
+    link.com = xyz
+    link.inertia = R @ I @ R.T
+    return link
+
+
+def _parse_joint(el, links) -> _Joint:
+    name = el.get("name")
+    if not name:
+        raise UrdfError("URDF <joint>: missing attribute name")
+    desc = f'joint "{name}"'
+    jtype = el.get("type")
+    if jtype in ("floating", "planar"):
+        raise UrdfError(
+            f"URDF {desc} type={jtype!r}: {jtype} joints are not supported; import the arm "
+            "only and describe the (flexible or mobile) base in the model description "
+            f"(allowed types: {', '.join(_SUPPORTED)})")
+    if jtype not in _SUPPORTED:
+        raise UrdfError(f"URDF {desc} type={jtype!r}: allowed types are {', '.join(_SUPPORTED)}")
+    if el.find("mimic") is not None:
+        raise UrdfError(f"URDF {desc} <mimic>: mimic joints are not supported (every smic joint "
+                        "is an independent coordinate)")
+    ends = {}
+    for tag in ("parent", "child"):
+        e = el.find(tag)
+        if e is None or not e.get("link"):
+            raise UrdfError(f"URDF {desc} <{tag} link=...>: missing")
+        if e.get("link") not in links:
+            raise UrdfError(f'URDF {desc} <{tag} link="{e.get("link")}">: no <link> of that '
+                            f"name (links: {', '.join(sorted(links))})")
+        ends[tag] = e.get("link")
+    if ends["parent"] == ends["child"]:
+        raise UrdfError(f'URDF {desc}: parent and child are the same link "{ends["parent"]}"')
+    xyz, R = _origin(el, desc)
+    axis = np.array([1.0, 0.0, 0.0])  # URDF default
+    if jtype == "continuous":
+        jtype = "revolute"
+    if jtype != "fixed":
+        a_el = el.find("axis")
+        if a_el is not None:
+            axis = _numbers(a_el.get("xyz"), 3, _where(desc, "axis", "xyz"))
+            n = float(np.linalg.norm(axis))
+            if n < 1e-12:
+                raise UrdfError(f"{_where(desc, 'axis', 'xyz')}: got {a_el.get('xyz')!r}, a "
+                                "zero axis; give a non-zero direction")
+            axis = axis / n
+    return _Joint(name, jtype, ends["parent"], ends["child"], xyz, R, axis)
+
+
+def _read(source, base_dir):
+    """The XML root of ``source`` (path or XML text)."""
+    if isinstance(source, bytes):
+        source = source.decode("utf-8")
+    if isinstance(source, str) and source.lstrip().startswith("<"):
+        text, where = source, "URDF text"
+    else:
+        path = os.fspath(source)
+        if base_dir is not None and not os.path.isabs(path):
+            path = os.path.join(os.fspath(base_dir), path)
+        try:
+            with open(path, encoding="utf-8") as fh:
+                text = fh.read()
+        except OSError as exc:
+            raise UrdfError(f"urdf: cannot read {path!r} ({exc.strerror}); give a URDF file "
+                            "path or the URDF XML text") from None
+        where = f"URDF file {path!r}"
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise UrdfError(f"{where}: not well-formed XML ({exc})") from None
+    if root.tag != "robot":
+        raise UrdfError(f"{where}: the root element is <{root.tag}>, expected <robot>")
+    return root
+
+
+def _parse(source, base_dir):
+    """Links (by name, document order), joints (document order) and the root link."""
+    root = _read(source, base_dir)
+    links = {}
+    for el in root.findall("link"):
+        link = _parse_link(el)
+        if link.name in links:
+            raise UrdfError(f'URDF <link name="{link.name}">: duplicate link name')
+        links[link.name] = link
+    if not links:
+        raise UrdfError("URDF <robot>: no <link> elements")
+    joints, names, parent_of = [], set(), {}
+    for el in root.findall("joint"):
+        j = _parse_joint(el, links)
+        if j.name in names:
+            raise UrdfError(f'URDF <joint name="{j.name}">: duplicate joint name')
+        if j.child in parent_of:
+            raise UrdfError(f'URDF joint "{j.name}" <child link="{j.child}">: the link already '
+                            f'is the child of joint "{parent_of[j.child]}" (a kinematic loop; '
+                            "only trees are supported)")
+        names.add(j.name)
+        parent_of[j.child] = j.name
+        joints.append(j)
+    roots = [n for n in links if n not in parent_of]
+    if len(roots) > 1:
+        raise UrdfError(f"URDF <robot>: several root links ({', '.join(roots)}); the arm must "
+                        "be one tree with one root link")
+    if not roots:
+        raise UrdfError("URDF <robot>: no root link (every link is a child: a kinematic loop)")
+    return links, joints, roots[0]
+
+
+# --- frames ----------------------------------------------------------------------------------
+
+def _axis_frame(a: np.ndarray):
+    """Principal axis name and the rotation ``C`` with ``C e = a`` (identity if ``a`` is one).
+
+    ``e`` is the signed principal axis nearest to ``a``; ``C`` the smallest rotation mapping
+    ``e`` onto ``a`` (Rodrigues), well conditioned since ``e . a >= 1/sqrt(3)``.
+    """
+    k = int(np.argmax(np.abs(a)))
+    sign = 1.0 if a[k] > 0 else -1.0
+    name = ("" if sign > 0 else "-") + _AXIS_NAMES[k]
+    others = np.delete(a, k)
+    if np.all(np.abs(others) < _AXIS_SNAP):
+        return name, None
+    e = np.zeros(3)
+    e[k] = sign
+    v = np.cross(e, a)
+    c = float(e @ a)
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    C = np.eye(3) + vx + vx @ vx / (1.0 + c)
+    # re-orthonormalise (the formula is exact up to round-off; keep det = 1 to ~1e-16)
+    u, _, vt = np.linalg.svd(C)
+    return name, u @ vt
+
+
+@dataclass
+class _Frame:
+    """A link frame relative to a smic frame: ``x_smic = p + R x_link``."""
+
+    joint: str
+    R: np.ndarray
+    p: np.ndarray
+    root_level: bool  # on the mount frame: the mount origin is added at output
+
+
+def _walk(links, joints, root, parent, Rm):
+    """Depth-first (document order) traversal: smic joints (numeric) and link frames."""
+    children = {n: [] for n in links}
+    for j in joints:
+        children[j.parent].append(j)
+    frames = {root: _Frame(parent, Rm, np.zeros(3), True)}
+    out = []  # (joint, axis name, origin (numeric, rel. to the mount origin if root level),
+    #          rotation, parent smic frame, root level)
+    stack = list(reversed(children[root]))
+    while stack:
+        j = stack.pop()
+        f = frames[j.parent]
+        origin = f.p + f.R @ j.xyz
+        Rj = f.R @ j.R
+        if j.type == "fixed":
+            frames[j.child] = _Frame(f.joint, Rj, origin, f.root_level)
+        else:
+            name, C = _axis_frame(j.axis)
+            rotation = Rj if C is None else Rj @ C
+            out.append((j, name, origin, rotation, f.joint, f.root_level))
+            # the child link frame seen from its smic joint frame: x_smic = C^T x_link
+            frames[j.child] = _Frame(j.name, np.eye(3) if C is None else C.T, np.zeros(3),
+                                     False)
+        stack.extend(reversed(children[j.child]))
+    missing = [n for n in links if n not in frames]
+    if missing:  # every link has one parent, so unreachable links form a loop
+        raise UrdfError(f"URDF <robot>: links {', '.join(missing)} are not connected to the "
+                        f'root link "{root}" (a kinematic loop)')
+    return out, frames
+
+
+def _check_mount(parent, origin, rpy, prefix):
+    if not isinstance(parent, str) or not parent:
+        raise UrdfError(f"arms.parent: got {parent!r}; give the name of a joint frame of the "
+                        'description, or "world"')
+    if not isinstance(prefix, str):
+        raise UrdfError(f"arms.prefix: got {prefix!r}; expected a string")
+    try:
+        origin = list(origin)
+    except TypeError:
+        raise UrdfError(f"arms.origin: got {origin!r}; expected 3 numbers or expressions") \
+            from None
+    if len(origin) != 3:
+        raise UrdfError(f"arms.origin: got {origin!r}; expected 3 numbers or expressions")
+    for i, o in enumerate(origin):
+        ok = (isinstance(o, str) and o.strip()) or (
+            isinstance(o, (int, float, np.floating, np.integer)) and not isinstance(o, bool)
+            and math.isfinite(o))
+        if not ok:
+            raise UrdfError(f"arms.origin[{i}]: got {o!r}; expected a finite number or an "
+                            "expression string")
+    try:
+        rpy = [float(v) for v in rpy]
+    except (TypeError, ValueError):
+        raise UrdfError(f"arms.rpy: got {rpy!r}; expected 3 finite numbers [rad]") from None
+    if len(rpy) != 3 or not all(math.isfinite(v) for v in rpy):
+        raise UrdfError(f"arms.rpy: got {rpy!r}; expected 3 finite numbers [rad]")
+    return origin, rpy
+
+
+def _offset(o, v: float):
+    """Mount origin component ``o`` (number or expression) plus the constant ``v``."""
+    if isinstance(o, str):
+        if v == 0.0:
+            return o.strip()
+        return f"({o.strip()}) {'+' if v > 0 else '-'} {abs(v)!r}"
+    return float(o) + v
+
+
+def _vec(p, mount, root_level):
+    if root_level:
+        return [_offset(o, float(v)) for o, v in zip(mount, p)]
+    return [float(v) for v in p]
+
+
+def _symmetric(I) -> list:
+    """``(I + I^T)/2`` as nested lists: exactly symmetric (R I R^T is only up to round-off)."""
+    return (0.5 * (I + I.T)).tolist()
+
+
+def _is_identity(R) -> bool:
+    return bool(np.array_equal(R, np.eye(3)))
+
+
+def _prepare(source, parent, origin, rpy, prefix, base_dir):
+    origin, rpy = _check_mount(parent, origin, rpy, prefix)
+    links, joints, root = _parse(source, base_dir)
+    moving, frames = _walk(links, joints, root, parent, rpy_matrix(rpy))
+    return origin, links, moving, frames
+
+
+def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
+              base_dir=None):
+    """Import a URDF arm as smic joint and body dicts, mounted on a frame of the description.
+
+    Parameters
+    ----------
+    source : str or os.PathLike or bytes
+        A URDF file path, or the URDF XML text itself (recognised by its first non-blank
+        character ``<``).
+    parent : str
+        The smic joint frame the arm's root link is fixed to (``"world"`` for a fixed arm).
+    origin : sequence of 3 (float or str), optional
+        Root link origin in the ``parent`` frame [m]; numbers or expression strings over the
+        model parameters (e.g. ``"h_b/2"``).
+    rpy : sequence of 3 float, optional
+        Root link orientation in the ``parent`` frame, URDF convention ``Rz Ry Rx`` [rad].
+    prefix : str, optional
+        Prepended to every URDF joint name (the coordinate names) and link name (body names).
+    base_dir : str or os.PathLike, optional
+        Directory a relative ``source`` path is resolved against (the TOML file's directory).
+
+    Returns
+    -------
+    joints : list of dict
+        One per revolute/continuous/prismatic URDF joint, parents first (depth-first in
+        document order): ``name``, ``type`` (``"revolute"`` | ``"prismatic"``), ``axis``
+        (``"x"`` ... ``"-z"``), ``parent``, ``origin`` (3, [m]) and, when it is not the
+        identity, ``rotation`` (3x3 nested list): the smic joint frame in its parent frame.
+    bodies : list of dict
+        One per link with mass or inertia: ``joint``, ``mass`` [kg], ``com`` (3, [m], joint
+        frame), ``inertia`` (3x3 [kg m^2] about the COM, joint frame), ``name``.  Links behind
+        fixed joints are bodies of the nearest moving ancestor joint (or of ``parent``).  With
+        ``parent="world"`` the root link's (and its fixed children's) inertia is dropped: it is
+        fixed to the world and adds nothing to the dynamics.
+
+    Raises
+    ------
+    UrdfError
+        (a ``ValueError``) for a URDF outside the supported subset or bad mount arguments; the
+        message names the URDF element and attribute (or the ``arms.`` field) and the value.
+    """
+    origin, links, moving, frames = _prepare(source, parent, origin, rpy, prefix, base_dir)
+    joints = []
+    for (j, axis, p, R, jparent, root_level) in moving:
+        d = {"name": prefix + j.name, "type": j.type, "axis": axis,
+             "parent": jparent if root_level else prefix + jparent,
+             "origin": _vec(p, origin, root_level)}
+        if not _is_identity(R):
+            d["rotation"] = R.tolist()
+        joints.append(d)
+    bodies = []
+    for name, link in links.items():
+        f = frames[name]
+        if link.mass == 0.0 and not np.any(link.inertia):
+            continue
+        if f.root_level and parent == "world":
+            continue  # fixed to the world: no contribution to the dynamics
+        bodies.append({"joint": f.joint if f.root_level else prefix + f.joint,
+                       "mass": float(link.mass),
+                       "com": _vec(f.p + f.R @ link.com, origin, f.root_level),
+                       "inertia": _symmetric(f.R @ link.inertia @ f.R.T),
+                       "name": prefix + name})
+    return joints, bodies
+
+
+def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
+                base_dir=None):
+    """Where every URDF link frame sits in the smic joint frames of :func:`load_urdf`.
+
+    Use it to place an end effector on a URDF link: a point ``x`` given in link ``L``'s URDF
+    frame is ``origin + rotation @ x`` in the smic frame ``joint``.
+
+    Parameters
+    ----------
+    source, parent, origin, rpy, prefix, base_dir
+        As for :func:`load_urdf` (the same mount gives the same frames).
+
+    Returns
+    -------
+    dict
+        ``{prefix + link name: {"joint": str, "origin": [3] (m; expressions for links on the
+        mount frame if the mount origin has them), "rotation": 3x3 nested list}}``.
+    """
+    origin, links, _, frames = _prepare(source, parent, origin, rpy, prefix, base_dir)
+    out = {}
+    for name in links:
+        f = frames[name]
+        out[prefix + name] = {"joint": f.joint if f.root_level else prefix + f.joint,
+                              "origin": _vec(f.p, origin, f.root_level),
+                              "rotation": f.R.tolist()}
+    return out
