@@ -1,8 +1,9 @@
-"""ns per closed-loop step of model 1 (SMIC + contact + flexible plant), measured from Python.
+"""ns per closed-loop step (SMIC + contact + flexible plant), measured from Python.
 
-Usage: ``python bench/step_timing.py [--steps N] [--repeat R]``
+Usage: ``python bench/step_timing.py [--steps N] [--repeat R] [--config CONFIG.toml | --scenario NAME]``
 
-Runs the default wall scenario for N steps with recording effectively off (one sample at the
+Runs the default model-1 wall scenario (or any config, user models included through
+``model_file``) for N steps with recording effectively off (one sample at the
 start), R times, and reports the best and median time per step for each integrator.  The
 per-call Python overhead (config translation, equilibrium solve, result object) is measured
 separately with a 1-step run and subtracted from nothing: it is reported next to the step cost.
@@ -36,12 +37,15 @@ def main(argv=None) -> int:
                     help="steps per run (40000 = the 8 s scenario; longer runs leave the workspace)")
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--json", help="also write the numbers to this file")
+    ap.add_argument("--scenario", default="model1-wall", help="built-in scenario to time")
+    ap.add_argument("--config", help="a TOML config instead (e.g. docs/examples/arm3_wall.toml)")
     a = ap.parse_args(argv)
-    base = smic.scenario("model1-wall")
+    base = smic.load_config(a.config) if a.config else smic.scenario(a.scenario)
     dt = base.sim.dt
     out = {"cpu": _cpu(), "python": platform.python_version(), "smic": smic.__version__,
            "steps": a.steps, "repeat": a.repeat, "results": {}}
-    print(f"model1-wall closed loop, {a.steps} steps of {dt:g} s, best/median of {a.repeat}; "
+    out["config"] = a.config or a.scenario
+    print(f"{base.name or base.model} closed loop ({base.model}), {a.steps} steps of {dt:g} s, best/median of {a.repeat}; "
           f"CPU: {out['cpu']}")
     for integ in ("rk4", "heun", "semi_implicit_euler"):
         cfg = base.replace({"sim.integrator": integ, "sim.t_final": a.steps * dt,

@@ -21,11 +21,14 @@ message(STATUS "smic: models ${SMIC_MODELS}")
 file(GLOB_RECURSE _codegen_py CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/smic_codegen/*.py")
 set(_hot "")
 set(_terms "")
+set(_entries "")
 set(_outputs "${SMIC_GEN_DIR}/registry_table.inc")
 foreach(m IN LISTS SMIC_MODELS)
   list(APPEND _hot "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c")
   list(APPEND _terms "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c")
+  list(APPEND _entries "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c")
   list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c"
+       "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c"
        "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.h" "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.h"
        "${SMIC_GEN_DIR}/${m}/manifest.json")
 endforeach()
@@ -43,8 +46,16 @@ add_custom_target(smic_codegen DEPENDS ${_outputs})
 # and compiles slower; -fno-math-errno lets GCC inline sqrt and merge sin/cos of one angle into
 # sincos.  It does not touch NaN/Inf semantics (unlike -ffast-math), so divergence detection is
 # unaffected.
-add_library(smic_generated STATIC ${_hot} ${_terms})
+# The same flags as smic.compile_model uses for user models (python/smic/compile.py: C_FLAGS), so
+# a built-in re-described as a user model runs bitwise identically.
+add_library(smic_generated STATIC ${_hot} ${_terms} ${_entries})
 add_dependencies(smic_generated smic_codegen)
-set_source_files_properties(${_hot} ${_terms} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno")
-target_include_directories(smic_generated PUBLIC "${SMIC_GEN_DIR}")
+set_source_files_properties(${_hot} ${_terms} ${_entries} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno")
+# each model directory holds its headers; the ABI header is shared with the core
+set(_gen_dirs "")
+foreach(m IN LISTS SMIC_MODELS)
+  list(APPEND _gen_dirs "${SMIC_GEN_DIR}/${m}")
+endforeach()
+target_include_directories(smic_generated PUBLIC "${SMIC_GEN_DIR}" ${_gen_dirs}
+                           "${CMAKE_CURRENT_SOURCE_DIR}/smic_codegen/abi")
 target_compile_options(smic_generated PRIVATE -w)  # CasADi's output is not ours to lint

@@ -2,7 +2,7 @@
 add_library(smic_core STATIC src/registry.cpp src/data.cpp src/step.cpp src/batch.cpp)
 target_include_directories(smic_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 find_package(Threads REQUIRED)
-target_link_libraries(smic_core PUBLIC smic_generated Eigen3::Eigen Threads::Threads)
+target_link_libraries(smic_core PUBLIC smic_generated Eigen3::Eigen Threads::Threads ${CMAKE_DL_LIBS})
 # online metrics: keep a*b+c unfused so they equal the NumPy formulas of metrics.py
 set_source_files_properties(src/batch.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_compile_options(smic_core PRIVATE -Wall -Wextra)

@@ -32,8 +32,12 @@ from smic import ConfigError, SimulationError, StabilityWarning  # noqa: E402
 N = int(os.environ.get("SMIC_FUZZ_EXAMPLES", "0")) or None
 SETTINGS = dict(deadline=None, database=None, derandomize=N is None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-BASES = {"model1-wall": smic.scenario("model1-wall"), "model2-wall": smic.scenario("model2-wall")}
-STATUSES = {"ok", "non-finite state", "state bound exceeded", "generated function error"}
+BASES = {"model1-wall": smic.scenario("model1-wall"), "model2-wall": smic.scenario("model2-wall"),
+         # a user model compiled at run time (conftest compiles it; here a cache hit)
+         "arm3-wall": smic.load_config(Path(__file__).resolve().parents[1] / "docs" / "examples"
+                                       / "arm3_wall.toml")}
+STATUSES = {"ok", "non-finite state", "state bound exceeded", "generated function error",
+            "ill-conditioned task Jacobian"}
 
 
 def _entries(cfg):
@@ -207,6 +211,9 @@ def invalid_fields(base):
         ("sim.record_every", st.one_of(st.integers(max_value=0), st.floats(0.1, 0.9),
                                        _NOT_NUMBERS.filter(lambda v: v is not None))),
         ("sim.control_period", _below(0.0, False)),
+        ("sim.min_dls_ratio", st.one_of(_below(0.0, False), st.floats(1.0, 1e6), _NON_FINITE)),
+        ("environment.surface.name",
+         st.text(max_size=6).filter(lambda t: t not in model.contact_surfaces)),
         ("sim.integrator", _bad_choice(["rk4", "heun", "semi_implicit_euler"])),
         ("sim.plant", _bad_choice(["flexible", "rigid"])),
         ("sim.start", _bad_choice(["equilibrium", "given"])),

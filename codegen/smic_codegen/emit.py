@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -98,74 +99,142 @@ def manifest_of(fs: FunctionSet) -> dict:
                      "aux": fs.aux_names, "aux_units": fs.aux_units},
         "functions": funcs,
         "versions": {"casadi": ca.__version__, "smic_codegen": __version__},
+        # the plain-data description the model was generated from (smic.Model.spec)
+        **({"spec": d.spec.flattened().to_dict()} if getattr(d, "spec", None) is not None else {}),
         "codegen_options": CODEGEN_OPTIONS,
     }
 
 
-def _table_entry(d_name: str, manifest: dict) -> str:
-    lines = []
-    fn_rows = []
+ABI_DIR = Path(__file__).resolve().parent / "abi"
+ABI_HEADER = "smic_model_abi.h"
+
+
+def abi_version() -> int:
+    """``SMIC_MODEL_ABI_VERSION`` of the header the entry files are compiled against."""
+    for line in (ABI_DIR / ABI_HEADER).read_text().splitlines():
+        if line.startswith("#define SMIC_MODEL_ABI_VERSION"):
+            return int(line.split()[2])
+    raise RuntimeError(f"{ABI_DIR / ABI_HEADER}: no SMIC_MODEL_ABI_VERSION")
+
+
+def _c_string(text: str, width: int = 100) -> str:
+    """``text`` (UTF-8) as a C string literal split over lines: printable ASCII as is, every
+    other byte as a 3-digit octal escape (no ambiguity with following digits, no trigraphs)."""
+    out, line = [], []
+    for b in text.encode("utf-8"):
+        c = chr(b)
+        line.append(c if (32 <= b < 127 and c not in '"\\?') else f"\\{b:03o}")
+        if b == 10 or len(line) >= width:
+            out.append('"' + "".join(line) + '"')
+            line = []
+    if line:
+        out.append('"' + "".join(line) + '"')
+    return "\n".join(out) if out else '""'
+
+
+def entry_c(name: str, manifest: dict, banner: str) -> str:
+    """The model's entry file: its function table and manifest as a ``smic_model_entry``.
+
+    Built-ins are linked statically and found through ``smic_<name>_model_entry``; a runtime
+    model is compiled with ``-DSMIC_MODEL_SHARED`` into a shared library that also exports the
+    version-tagged ``smic_model_entry_v<ABI>`` the core looks up with ``dlsym``.
+    """
+    lines = [banner.rstrip("\n"), f'#include "{ABI_HEADER}"',
+             f'#include "smic_{name}_hot.h"', f'#include "smic_{name}_terms.h"', ""]
+    rows = []
     for f in manifest["functions"]:
         sym = f["symbol"]
         ins = ", ".join(str(i["size"]) for i in f["inputs"])
-        rows = ", ".join(str(o["rows"]) for o in f["outputs"])
-        cols = ", ".join(str(o["cols"]) for o in f["outputs"])
+        orows = ", ".join(str(o["rows"]) for o in f["outputs"])
+        ocols = ", ".join(str(o["cols"]) for o in f["outputs"])
         lines.append(f"static const int {sym}_in_sizes[] = {{{ins}}};")
-        lines.append(f"static const int {sym}_out_rows[] = {{{rows}}};")
-        lines.append(f"static const int {sym}_out_cols[] = {{{cols}}};")
-        fn_rows.append(
-            f'  {{"{f["name"]}", &{sym}, &{sym}_work, {len(f["inputs"])}, {len(f["outputs"])}, '
-            f"{sym}_in_sizes, {sym}_out_rows, {sym}_out_cols}},")
-    lines.append(f"static const FunctionEntry {d_name}_functions[] = {{")
-    lines.extend(fn_rows)
-    lines.append("};")
-    mjson = json.dumps(manifest, indent=1)
-    lines.append(f'static const char {d_name}_manifest[] = R"smicjson({mjson})smicjson";')
+        lines.append(f"static const int {sym}_out_rows[] = {{{orows}}};")
+        lines.append(f"static const int {sym}_out_cols[] = {{{ocols}}};")
+        rows.append(f'  {{"{f["name"]}", &{sym}, &{sym}_work, {len(f["inputs"])}, '
+                    f'{len(f["outputs"])}, {sym}_in_sizes, {sym}_out_rows, {sym}_out_cols}},')
+    dm = manifest["dims"]
+    lines += [f"static const smic_function_entry smic_{name}_functions[] = {{", *rows, "};", "",
+              f"static const char smic_{name}_manifest[] =",
+              _c_string(json.dumps(manifest, indent=1)) + ";", "",
+              f"static const smic_model_entry smic_{name}_entry = {{",
+              f'  SMIC_MODEL_ABI_VERSION, "{name}", smic_{name}_functions,',
+              f"  sizeof(smic_{name}_functions) / sizeof(smic_{name}_functions[0]),",
+              f"  smic_{name}_manifest, {dm['nq']}, {dm['nv']}, {dm['ny']}, {dm['m']}, "
+              f"{dm['dim_ee']}, {1 if dm['velocity_is_qdot'] else 0}}};", "",
+              f"const smic_model_entry* smic_{name}_model_entry(void) {{ return &smic_{name}_entry; }}",
+              "#ifdef SMIC_MODEL_SHARED",
+              "__attribute__((visibility(\"default\"))) const smic_model_entry* "
+              f"SMIC_MODEL_ENTRY_FN(void) {{ return &smic_{name}_entry; }}",
+              "#endif", ""]
     return "\n".join(lines)
 
 
+@dataclass
+class GeneratedModel:
+    """What :func:`generate_model` wrote for one model."""
+
+    name: str
+    directory: Path
+    sources: list   # C sources: hot, terms, entry (compile each separately)
+    manifest: dict
+
+
+def generate_model(desc, out: str | Path) -> GeneratedModel:
+    """Generate one model description into ``out/<name>/`` (hot, terms, entry C + manifest).
+
+    The one code path of the build (every registered model) and of
+    :func:`smic.compile_model` (a user model at run time).
+    """
+    out = Path(out)
+    name = desc.name
+    fs = build(desc)
+    mdir = out / name
+    mdir.mkdir(parents=True, exist_ok=True)
+    prefix = f"smic_{name}_"
+    hot = [_renamed(prefix, g.fn) for g in fs.functions if g.hot]
+    rest = [_renamed(prefix, g.fn) for g in fs.functions if not g.hot]
+    texts = {}
+    for stem, fns in ((f"smic_{name}_hot", hot), (f"smic_{name}_terms", rest)):
+        texts[stem] = _generate_c(mdir, stem, fns)
+    manifest = manifest_of(fs)
+    digest = hashlib.sha256()
+    for stem in sorted(texts):
+        digest.update(texts[stem][0].encode())
+    digest.update(json.dumps(manifest, sort_keys=True).encode())
+    manifest["content_hash"] = digest.hexdigest()
+    banner = (f"/* smic generated code for model '{name}' (codegen {__version__}, "
+              f"CasADi {ca.__version__}, hash {manifest['content_hash'][:16]}). "
+              "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
+    sources = []
+    for stem, (c_text, h_text) in texts.items():
+        _write_if_changed(mdir / f"{stem}.c", banner + c_text)
+        _write_if_changed(mdir / f"{stem}.h", banner + h_text)
+        sources.append(mdir / f"{stem}.c")
+    entry = mdir / f"smic_{name}_entry.c"
+    _write_if_changed(entry, entry_c(name, manifest, banner))
+    sources.append(entry)
+    _write_if_changed(mdir / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+    return GeneratedModel(name, mdir, sources, manifest)
+
+
 def generate(out: str | Path, models=None) -> list[Path]:
-    """Generate all (or the named) models into ``out``; return the written C sources."""
+    """Generate all (or the named) built-in models into ``out``; return the written C sources.
+
+    Besides the per-model files, writes ``out/registry_table.inc``: the list of the built-ins'
+    entry functions that ``cpp/src/registry.cpp`` includes.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = list(MODELS) if not models or models == ["all"] else list(models)
-    sources, includes, entries, table = [], [], [], []
+    sources, decls, table = [], [], []
     for name in names:
-        d = get(name)
-        fs = build(d)
-        mdir = out / name
-        mdir.mkdir(exist_ok=True)
-        prefix = f"smic_{name}_"
-        hot = [_renamed(prefix, g.fn) for g in fs.functions if g.hot]
-        rest = [_renamed(prefix, g.fn) for g in fs.functions if not g.hot]
-        texts = {}
-        for stem, fns in ((f"smic_{name}_hot", hot), (f"smic_{name}_terms", rest)):
-            c_text, h_text = _generate_c(mdir, stem, fns)
-            texts[stem] = (c_text, h_text)
-        manifest = manifest_of(fs)
-        digest = hashlib.sha256()
-        for stem in sorted(texts):
-            digest.update(texts[stem][0].encode())
-        digest.update(json.dumps(manifest, sort_keys=True).encode())
-        manifest["content_hash"] = digest.hexdigest()
-        banner = (f"/* smic generated code for model '{name}' (codegen {__version__}, "
-                  f"CasADi {ca.__version__}, hash {manifest['content_hash'][:16]}). "
-                  "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
-        for stem, (c_text, h_text) in texts.items():
-            _write_if_changed(mdir / f"{stem}.c", banner + c_text)
-            _write_if_changed(mdir / f"{stem}.h", banner + h_text)
-            sources.append(mdir / f"{stem}.c")
-            includes.append(f'#include "{name}/{stem}.h"')
-        _write_if_changed(mdir / "manifest.json", json.dumps(manifest, indent=2) + "\n")
-        entries.append(_table_entry(name, manifest))
-        dm = manifest["dims"]
-        table.append(f'  {{"{name}", {name}_functions, '
-                     f"sizeof({name}_functions) / sizeof({name}_functions[0]), {name}_manifest, "
-                     f"{dm['nq']}, {dm['nv']}, {dm['ny']}, {dm['m']}, {dm['dim_ee']}, "
-                     f"{1 if dm['velocity_is_qdot'] else 0}}},")
+        g = generate_model(get(name), out)
+        sources += g.sources
+        decls.append(f"const smic_model_entry* smic_{name}_model_entry(void);")
+        table.append(f"  &smic_{name}_model_entry,")
     inc = ["// Generated by smic_codegen. Do not edit.", "// clang-format off",
-           'extern "C" {', *includes, "}", *entries,
-           "static const ModelEntry kModelTable[] = {", *table, "};",
-           "static const int kModelCount = sizeof(kModelTable) / sizeof(kModelTable[0]);", ""]
+           'extern "C" {', *decls, "}",
+           "static const smic_model_entry* (*const kModelEntries[])(void) = {", *table, "};",
+           "static const int kModelCount = sizeof(kModelEntries) / sizeof(kModelEntries[0]);", ""]
     _write_if_changed(out / "registry_table.inc", "\n".join(inc))
     return sources

@@ -114,9 +114,14 @@ py::dict simulate(const smic::Model& model, const Array& p, const Array& pm, con
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "smic compiled core: generated model functions and the closed-loop simulator";
-  m.def("list_models", &smic::list_models, "Names of the built-in models.");
-  py::class_<smic::Model>(m, "Model", "A built-in model (immutable, shared).")
+  m.def("list_models", &smic::list_models,
+        "Names of the registered models: the built-ins, then runtime models in load order.");
+  m.def("is_builtin_model", &smic::is_builtin_model, py::arg("name"));
+  m.attr("MODEL_ABI_VERSION") = SMIC_MODEL_ABI_VERSION;
+  py::class_<smic::Model>(m, "Model", "A registered model (immutable, shared).")
       .def_readonly("name", &smic::Model::name)
+      .def_readonly("library", &smic::Model::library,
+                    "shared library of a runtime model ('' for a built-in)")
       .def_readonly("manifest", &smic::Model::manifest, "JSON manifest text")
       .def_readonly("nq", &smic::Model::nq)
       .def_readonly("nv", &smic::Model::nv)
@@ -147,13 +152,24 @@ PYBIND11_MODULE(_core, m) {
         }
       },
       py::return_value_policy::reference, py::arg("name"));
+  m.def(
+      "load_model_library",
+      [](const std::string& path) -> const smic::Model& {
+        try {
+          return smic::load_model_library(path);
+        } catch (const std::invalid_argument& e) {
+          throw py::value_error(e.what());
+        }
+      },
+      py::return_value_policy::reference, py::arg("path"),
+      "Load a model library written by smic.compile_model; returns its registered model.");
   m.def("simulate", &simulate, py::arg("model"), py::arg("p"), py::arg("pm"), py::arg("pc"),
         py::arg("pe"), py::arg("ref_x0"), py::arg("ref_v0"), py::arg("blends"), py::arg("F_d"),
         py::arg("road_kind"), py::arg("road_amp"), py::arg("road_t0"), py::arg("road_freq"),
         py::arg("x0"), py::arg("dt"), py::arg("nsteps"), py::arg("record_every"),
         py::arg("integrator"), py::arg("plant"), py::arg("control"), py::arg("hold_every"),
         py::arg("u_fixed"), py::arg("state_bound"), py::arg("nominal") = false,
+        py::arg("min_dls_ratio") = 0.0,
         "Run one closed-loop simulation (GIL released); returns a dict of arrays and status.");
   bind_batch(m);
 }
-        py::arg("min_dls_ratio") = 0.0,

@@ -1,5 +1,10 @@
-// smic: the table of built-in models, generated at build time from codegen's registry.
+// smic: the model registry — the built-in models (linked in, listed by the generated
+// registry_table.inc) and runtime models loaded from shared libraries (smic.compile_model).
+// Both hand the core the same smic_model_entry (codegen/smic_codegen/abi/smic_model_abi.h).
+#include <dlfcn.h>
+
 #include <algorithm>
+#include <deque>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -9,13 +14,18 @@
 
 namespace smic {
 namespace {
-#include "registry_table.inc"  // kModelTable, kModelCount (build tree only)
+#include "registry_table.inc"  // kModelEntries, kModelCount (build tree only)
 
 int input_size(const FunctionEntry& f, int i) { return f.in_sizes[i]; }
 
-Model build_model(const ModelEntry& e) {
+Model build_model(const ModelEntry& e, const std::string& library) {
+  if (e.abi_version != SMIC_MODEL_ABI_VERSION)
+    throw std::runtime_error("model " + std::string(e.name ? e.name : "?") + ": generated for model ABI " +
+                             std::to_string(e.abi_version) + ", this core speaks ABI " +
+                             std::to_string(SMIC_MODEL_ABI_VERSION) + " (regenerate it)");
   Model m;
   m.name = e.name;
+  m.library = library;
   m.manifest = e.manifest;
   m.functions = e.functions;
   m.n_functions = e.n_functions;
@@ -57,13 +67,43 @@ Model build_model(const ModelEntry& e) {
   return m;
 }
 
-const std::vector<Model>& models() {
+const std::vector<Model>& builtins() {
   static const std::vector<Model> all = [] {
     std::vector<Model> v;
-    for (int i = 0; i < kModelCount; ++i) v.push_back(build_model(kModelTable[i]));
+    for (int i = 0; i < kModelCount; ++i) v.push_back(build_model(*kModelEntries[i](), ""));
     return v;
   }();
   return all;
+}
+
+// Runtime models.  A deque never moves its elements, so references handed out stay valid; the
+// libraries are never closed, because results, Data and other threads may still run their code.
+// A name may be loaded again with other content (a user iterating on a model): lookups then
+// return the newest, models already handed out keep working.
+std::mutex g_mutex;
+std::deque<Model>& runtime() {
+  static std::deque<Model> d;
+  return d;
+}
+
+const Model* find_builtin(const std::string& name) {
+  for (const Model& m : builtins())
+    if (m.name == name) return &m;
+  return nullptr;
+}
+
+const Model* find_runtime(const std::string& name) {  // caller holds g_mutex
+  const auto& d = runtime();
+  for (auto it = d.rbegin(); it != d.rend(); ++it)
+    if (it->name == name) return &*it;
+  return nullptr;
+}
+
+std::string content_hash(const std::string& manifest) {
+  // the manifest ends with "content_hash": "<hex>" (emit.py); enough to tell two builds apart
+  const std::string key = "\"content_hash\": \"";
+  const auto pos = manifest.rfind(key);
+  return pos == std::string::npos ? manifest : manifest.substr(pos + key.size(), 64);
 }
 }  // namespace
 
@@ -75,16 +115,49 @@ int Model::find(const std::string& fname) const {
 
 std::vector<std::string> list_models() {
   std::vector<std::string> names;
-  for (const Model& m : models()) names.push_back(m.name);
+  for (const Model& m : builtins()) names.push_back(m.name);
+  std::lock_guard<std::mutex> lock(g_mutex);
+  for (const Model& m : runtime())
+    if (std::find(names.begin(), names.end(), m.name) == names.end()) names.push_back(m.name);
   return names;
 }
 
+bool is_builtin_model(const std::string& name) { return find_builtin(name) != nullptr; }
+
 const Model& get_model(const std::string& name) {
-  for (const Model& m : models())
-    if (m.name == name) return m;
+  if (const Model* m = find_builtin(name)) return *m;
+  {
+    std::lock_guard<std::mutex> lock(g_mutex);
+    if (const Model* m = find_runtime(name)) return *m;
+  }
   std::string valid;
-  for (const Model& m : models()) valid += (valid.empty() ? "" : ", ") + m.name;
+  for (const std::string& n : list_models()) valid += (valid.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown model '" + name + "'; registered models: " + valid);
+}
+
+const Model& load_model_library(const std::string& path) {
+  // RTLD_LOCAL: two builds of one model (same symbol names) can live in one process.
+  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!handle) {
+    const char* err = dlerror();
+    throw std::runtime_error("cannot load model library " + path + ": " + (err ? err : "?"));
+  }
+  using EntryFn = const ModelEntry* (*)();
+  auto fn = reinterpret_cast<EntryFn>(dlsym(handle, SMIC_MODEL_ENTRY_SYMBOL));
+  if (!fn)
+    throw std::runtime_error("model library " + path + " does not export " +
+                             SMIC_MODEL_ENTRY_SYMBOL + " (not a smic model, or another ABI)");
+  const ModelEntry* e = fn();
+  if (!e || !e->name) throw std::runtime_error("model library " + path + ": empty model entry");
+  Model model = build_model(*e, path);
+  if (find_builtin(model.name))
+    throw std::invalid_argument("model library " + path + ": '" + model.name +
+                                "' is the name of a built-in model; choose another name");
+  std::lock_guard<std::mutex> lock(g_mutex);
+  if (const Model* old = find_runtime(model.name))
+    if (content_hash(old->manifest) == content_hash(model.manifest)) return *old;
+  runtime().push_back(std::move(model));
+  return runtime().back();
 }
 
 }  // namespace smic

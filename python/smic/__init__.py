@@ -9,6 +9,7 @@ Quick start::
 
 __version__ = "0.1.0"
 
+from .compile import CompileError, cache_dir, cache_entries, clear_cache, compile_model
 from .config import Config, load_config, to_toml
 from .exceptions import ConfigError, SimulationError, SmicError
 from .models import Model, get_model, list_models
@@ -18,7 +19,17 @@ from .simulate import prepare, simulate
 from .stability import StabilityWarning
 from .sweep import sweep  # noqa: E402  (needs pandas only when called)
 
+def __getattr__(name):
+    # the description classes live with the code generator (no CasADi needed to import them)
+    if name in ("ModelSpec", "SpecError"):
+        from smic_codegen import spec
+
+        return getattr(spec, name)
+    raise AttributeError(f"module 'smic' has no attribute {name!r}")
+
+
 __all__ = [
+    "CompileError", "ModelSpec", "cache_dir", "cache_entries", "clear_cache", "compile_model",
     "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
     "StabilityWarning",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",

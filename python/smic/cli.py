@@ -1,5 +1,5 @@
 """Command line: ``smic list``, ``smic run SCENARIO|CONFIG.toml --out DIR``,
-``smic sweep SWEEP.toml --out DIR``."""
+``smic sweep SWEEP.toml --out DIR``, ``smic compile MODEL.toml``, ``smic cache list|clear``."""
 
 from __future__ import annotations
 
@@ -72,7 +72,14 @@ def cmd_run(args) -> int:
     t0 = time.perf_counter()
     r = simulate(cfg, on_error="return")
     wall = time.perf_counter() - t0
-    (out / "config.toml").write_text(to_toml(cfg))
+    from .models import get_model
+
+    model = get_model(cfg.model)
+    if model.builtin or "spec" not in model.manifest:
+        (out / "config.toml").write_text(to_toml(cfg))
+    else:  # a user model: keep its description next to the config, so the folder re-runs
+        (out / "model.toml").write_text(model.spec.to_toml())
+        (out / "config.toml").write_text('model_file = "model.toml"\n' + to_toml(cfg))
     r.to_csv(out / "trajectory.csv")
     report = {"scenario": cfg.name, "model": cfg.model, "success": r.success,
               "status": r.status, "message": r.message, "wall_time_s": wall,
@@ -116,14 +123,25 @@ def cmd_run(args) -> int:
                 ("max |pitch theta_b|", degrees(s["base_pitch_max"]), "deg"),
                 ("max base speed before t_c", s["base_speed_max_before_contact"], "m/s"),
                 ("mean base speed after t_c + 1 s", s["base_speed_mean_after_contact"], "m/s")]
+    elif r.success:  # a user model: the generic summary and channel figures
+        report["summary"] = s = metrics.generic_summary(r)
+        figs = plotting.plot_generic(r, out)
+        report["figures"] = [str(p.name) for p in figs]
+        rows = [("contact time t_c", s.get("t_contact"), "s"),
+                ("mean contact force, last 1 s", s.get("F_final"), "N"),
+                ("desired contact force", s.get("F_d"), "N"),
+                ("peak contact force", s.get("F_peak"), "N"),
+                ("max |task error|, last 1 s", s.get("task_error_final_max"), "task units"),
+                ("max |flexible deflection - final|", s.get("flexible_peak"), "m or rad")]
     (out / "summary.json").write_text(json.dumps(report, indent=2, default=_json_default) + "\n")
     print(f"smic run {cfg.name or args.target}: {r.message} ({wall:.2f} s wall)")
     if "summary" in report:
         print("\nsummary")
         for label, v, unit in rows:
             print(f"  {label:34s} {_fmt(v)} {unit}")
-        print(f"\nacceptance criteria (spec {spec_ref})")
-        print(table)
+        if table:
+            print(f"\nacceptance criteria (spec {spec_ref})")
+            print(table)
     print(f"\nwrote {out}/: config.toml, trajectory.csv, summary.json"
           + (f", {len(report.get('figures', []))} figures" if report.get("figures") else ""))
     return 0 if r.success else 2
@@ -191,6 +209,41 @@ def _fmt(v) -> str:
 
 
 
+def cmd_compile(args) -> int:
+    from .compile import _entry_dir, _valid, build_key, _as_spec, cache_dir, compile_model
+
+    spec = _as_spec(args.target)
+    key, _ = build_key(spec)
+    root = Path(args.cache) if args.cache else cache_dir()
+    hit = not args.force and _valid(_entry_dir(root, spec.name, key), key) is not None
+    t0 = time.perf_counter()
+    m = compile_model(spec, cache=root, force=args.force)
+    dt = time.perf_counter() - t0
+    print(f"smic compile {args.target}: model {m.name} ({'cache hit' if hit else 'compiled'} in "
+          f"{dt:.2f} s)\n  X = [{', '.join(m.coordinates)}]\n  v = [{', '.join(m.velocities)}]"
+          f"\n  task = [{', '.join(m.task_rows)}]\n  parameters: {', '.join(m.parameters)}"
+          f"\n  library: {m.library}")
+    return 0
+
+
+def cmd_cache(args) -> int:
+    from .compile import cache_dir, cache_entries, clear_cache
+
+    root = Path(args.cache) if args.cache else cache_dir()
+    if args.action == "list":
+        entries = cache_entries(root)
+        print(f"smic model cache {root}: {len(entries)} build(s)")
+        for e in entries:
+            t = f"{e.compile_seconds:.1f} s" if e.compile_seconds is not None else "?"
+            print(f"  {e.name:20s} {e.key[:16]}  {e.size_bytes / 1e6:7.2f} MB  built {e.created} "
+                  f"in {t}  {'ok' if e.ok else 'CORRUPTED (rebuilt on next use)'}")
+        return 0
+    n = clear_cache(args.model, root)
+    print(f"smic cache clear: removed {n} build(s)"
+          + (f" of {args.model}" if args.model else "") + f" from {root}")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from .reproduce import run
 
@@ -231,6 +284,19 @@ def main(argv=None) -> int:
                     help="dask scheduler address (default: a local cluster)")
     ps.add_argument("--no-progress", action="store_true", help="no progress bar")
     ps.set_defaults(fn=cmd_sweep)
+    pc = sub.add_parser("compile", help="generate and compile a user model (MODEL.toml) into "
+                        "the cache; print its coordinates")
+    pc.add_argument("target", help="MODEL.toml (see docs/user-models.md)")
+    pc.add_argument("--force", action="store_true", help="rebuild even on a cache hit")
+    pc.add_argument("--cache", default=None, help="cache directory (default: $SMIC_CACHE_DIR "
+                    "or ~/.cache/smic)")
+    pc.set_defaults(fn=cmd_compile)
+    pk = sub.add_parser("cache", help="list or clear the compiled user models")
+    pk.add_argument("action", choices=["list", "clear"])
+    pk.add_argument("--model", default=None, help="clear only this model's builds")
+    pk.add_argument("--cache", default=None, help="cache directory (default: $SMIC_CACHE_DIR "
+                    "or ~/.cache/smic)")
+    pk.set_defaults(fn=cmd_cache)
     pp = sub.add_parser("reproduce", help="regenerate the paper's results and check its claims "
                         "(figures + report.md / report.json)")
     pp.add_argument("--out", required=True, help="output directory")

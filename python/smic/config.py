@@ -13,6 +13,7 @@ import dataclasses
 import difflib
 import math
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
@@ -291,8 +292,21 @@ class SurfaceConfig:
     enabled: bool = True
 
     @staticmethod
-    def from_dict(path, d, dim) -> "SurfaceConfig":
-        _check_keys(path, d, [f.name for f in fields(SurfaceConfig)])
+    def from_dict(path, d, dim, named=None) -> "SurfaceConfig":
+        """``named``: the model's contact surfaces ``{name: {normal, offset, stiffness,
+        damping}}`` (from its description); ``name = "wall"`` in ``d`` takes that surface's
+        values for every key ``d`` does not give.  The name itself is not kept: the config
+        holds the resolved values, so it round-trips without the model's description."""
+        _check_keys(path, d, [f.name for f in fields(SurfaceConfig)] + ["name"])
+        if "name" in d:
+            named = named or {}
+            nm = d["name"]
+            if not isinstance(nm, str) or nm not in named:
+                raise ConfigError(f"{path}.name = {nm!r}: "
+                                  + (f"must be one of {', '.join(map(repr, named))}"
+                                     f"{_suggest(nm, list(named))}" if named else
+                                     "this model's description defines no contact_surfaces"))
+            d = {**named[nm], **{k: v for k, v in d.items() if k != "name"}}
         n = np.array(_vector(f"{path}.normal", d.get("normal", [1.0] + [0.0] * (dim - 1)), dim))
         if np.linalg.norm(n) < 1e-12:
             raise ConfigError(f"{path}.normal = {n.tolist()}: must be a nonzero vector")
@@ -334,9 +348,10 @@ class EnvironmentConfig:
     road: RoadConfig
 
     @staticmethod
-    def from_dict(path, d, dim) -> "EnvironmentConfig":
+    def from_dict(path, d, dim, named=None) -> "EnvironmentConfig":
         _check_keys(path, d, ["surface", "road"])
-        return EnvironmentConfig(SurfaceConfig.from_dict(f"{path}.surface", d.get("surface", {}), dim),
+        return EnvironmentConfig(SurfaceConfig.from_dict(f"{path}.surface", d.get("surface", {}),
+                                                         dim, named),
                                  RoadConfig.from_dict(f"{path}.road", d.get("road", {})))
 
 
@@ -449,6 +464,13 @@ class SimConfig:
     plant : str           "flexible" (full model) or "rigid" (slow model (8), y locked)
     q0, qd0 : tuple       initial coordinates (nq) and velocities (nv), in the model's order
     start : str           "equilibrium": flexible coordinates at static equilibrium; "given": q0
+    min_dls_ratio : float
+        In [0, 1); 0 (default) = off.  At every recorded sample the run stops with status
+        ``"ill-conditioned task Jacobian"`` (code 4) when the damped pseudo-inverse (24) delivers
+        less than this fraction of the commanded task motion in its worst direction:
+        ``r = s^2 / (s^2 + controller.k_m) < min_dls_ratio`` with ``s`` the smallest singular
+        value of the task Jacobian on the primary rows (channel ``jac.sigma_min``).  E.g. 0.5
+        stops once ``s < sqrt(k_m)``.  With ``k_m = 0`` the ratio is 1 unless J is singular.
     """
 
     dt: float = 2e-4
@@ -461,16 +483,10 @@ class SimConfig:
     q0: tuple = ()
     qd0: tuple = ()
     start: str = "equilibrium"
+    min_dls_ratio: float = 0.0
 
     @staticmethod
     def from_dict(path, d, model) -> "SimConfig":
-    min_dls_ratio : float
-        In [0, 1); 0 (default) = off.  At every recorded sample the run stops with status
-        ``"ill-conditioned task Jacobian"`` (code 4) when the damped pseudo-inverse (24) delivers
-        less than this fraction of the commanded task motion in its worst direction:
-        ``r = s^2 / (s^2 + controller.k_m) < min_dls_ratio`` with ``s`` the smallest singular
-        value of the task Jacobian on the primary rows (channel ``jac.sigma_min``).  E.g. 0.5
-        stops once ``s < sqrt(k_m)``.  With ``k_m = 0`` the ratio is 1 unless J is singular.
         _check_keys(path, d, [f.name for f in fields(SimConfig)])
         dt = _number(f"{path}.dt", d.get("dt", 2e-4), 0.0, strict=True, unit="s")
         tf = _number(f"{path}.t_final", d.get("t_final", 8.0), 0.0, strict=True, unit="s")
@@ -483,7 +499,6 @@ class SimConfig:
         cp = _number(f"{path}.control_period", d.get("control_period", 0.0), 0.0, unit="s")
         if cp / dt > MAX_STEPS:
             raise ConfigError(f"{path}.control_period = {cp}: at most {MAX_STEPS:.0e} steps of "
-    min_dls_ratio: float = 0.0
                               f"{path}.dt = {dt}")
         if cp > 0 and abs(cp / dt - round(cp / dt)) > 1e-9 * max(1.0, cp / dt):
             raise ConfigError(f"{path}.control_period = {cp}: must be a whole multiple of "
@@ -502,7 +517,12 @@ class SimConfig:
             q0=_vector(f"{path}.q0", d.get("q0", 0.0), nq),
             qd0=_vector(f"{path}.qd0", d.get("qd0", 0.0), model.nv),
             start=_choice(f"{path}.start", d.get("start", "equilibrium"), ("equilibrium", "given")),
+            min_dls_ratio=_number(f"{path}.min_dls_ratio", d.get("min_dls_ratio", 0.0)),
         )
+        if not 0.0 <= cfg.min_dls_ratio < 1.0:  # r = s^2 / (s^2 + k_m) < 1: 1 would always fail
+            raise ConfigError(f"{path}.min_dls_ratio = {cfg.min_dls_ratio}: must be in [0, 1) "
+                              "(0: off; the fraction of the commanded task motion the damped "
+                              "pseudo-inverse must deliver)")
         for name in ("q0", "qd0"):
             big = [abs(v) for v in getattr(cfg, name) if abs(v) > cfg.state_bound]
             if big:
@@ -517,12 +537,7 @@ class SimConfig:
                               f"take {size / 1024**3:.3g} GiB (at most "
                               f"{MAX_RECORD_BYTES / 1024**3:g} GiB); use record_every >= {need}")
         return cfg
-            min_dls_ratio=_number(f"{path}.min_dls_ratio", d.get("min_dls_ratio", 0.0)),
 
-        if not 0.0 <= cfg.min_dls_ratio < 1.0:  # r = s^2 / (s^2 + k_m) < 1: 1 would always fail
-            raise ConfigError(f"{path}.min_dls_ratio = {cfg.min_dls_ratio}: must be in [0, 1) "
-                              "(0: off; the fraction of the commanded task motion the damped "
-                              "pseudo-inverse must deliver)")
 
 SECTIONS = ("plant", "controller", "task", "environment", "sim")
 
@@ -568,7 +583,7 @@ class Config:
             controller=ControllerConfig.from_dict("controller", d.get("controller", {}), model),
             task=TaskConfig.from_dict("task", d.get("task", {}), model.m, model.task_rows),
             environment=EnvironmentConfig.from_dict("environment", d.get("environment", {}),
-                                                    len(model.ee_axes)),
+                                                    len(model.ee_axes), model.contact_surfaces),
             sim=SimConfig.from_dict("sim", d.get("sim", {}), model),
             name=d.get("name", ""),
         )
@@ -702,16 +717,39 @@ def load_config(path) -> Config:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the config file ({exc.strerror or exc})") from None
-    return config_from_document(raw, path)
+    return config_from_document(raw, path, base_dir=Path(path).parent)
 
 
-def config_from_document(raw: dict, where="config") -> Config:
+def config_from_document(raw: dict, where="config", base_dir=None) -> Config:
     """A Config from a parsed TOML document: an optional base ``scenario`` (with ``gains``)
     overridden by the document's sections, or a complete config with ``model``.
 
-    ``raw`` loses its ``scenario`` and ``gains`` keys; ``where`` names the source in errors.
+    A document may also name a user model's description, ``model_file = "robot.toml"``
+    (relative to ``base_dir``, the document's folder): it is compiled (or fetched from the
+    cache) with :func:`smic.compile_model` and becomes the config's ``model``.
+
+    ``raw`` loses its ``scenario``, ``gains`` and ``model_file`` keys; ``where`` names the
+    source in errors.
     """
     from .scenarios import scenario
+
+    model_file = raw.pop("model_file", None)
+    if model_file is not None:
+        if not isinstance(model_file, str):
+            raise ConfigError(f"{where}: model_file = {model_file!r}: expected the path of a "
+                              "TOML model description (a string)")
+        from .compile import compile_model
+
+        mf = Path(model_file).expanduser()
+        if not mf.is_absolute() and base_dir is not None:
+            mf = Path(base_dir) / mf
+        if not mf.is_file():
+            raise ConfigError(f"{where}: model_file = {model_file!r}: no such file ({mf})")
+        name = compile_model(mf).name
+        if raw.get("model", name) != name:
+            raise ConfigError(f"{where}: model = {raw['model']!r} but model_file {model_file!r} "
+                              f"describes model {name!r}; give one of them")
+        raw["model"] = name
 
     base_name = raw.pop("scenario", None)
     gains = raw.pop("gains", None)

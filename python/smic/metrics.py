@@ -78,6 +78,7 @@ __all__ = [
     "model1_metrics",
     "cross_case_metrics",
     "summary",
+    "generic_summary",
     "format_table",
     "to_jsonable",
 ]
@@ -755,3 +756,45 @@ def to_jsonable(criteria: Sequence[Criterion]) -> list[dict[str, Any]]:
         out.append(d)
     json.dumps(out, allow_nan=False)  # guard: must serialise
     return out
+
+
+def generic_summary(r: Any, *, window: float = 1.0) -> dict[str, Any]:
+    """Model-independent summary of a run (what ``smic run`` reports for a user model).
+
+    Parameters
+    ----------
+    r : SimResult
+        Any model's result (channels ``f.contact``, ``e.<i>``, ``q.<name>``).
+    window : float
+        Length of the final window [s] for the settled values.
+
+    Returns
+    -------
+    dict
+        ``t_contact`` [s] (NaN: no contact), ``F_final`` mean contact force in the window [N],
+        ``F_peak`` [N], ``F_d`` the norm of the desired task force [N],
+        ``task_error_final_max`` max |e_i| over the task rows in the window (task units),
+        ``task_error_final`` per row, ``flexible_peak`` max |y_i - y_i(T)| over the flexible
+        coordinates (m or rad).
+    """
+    t = np.asarray(r.time, dtype=float)
+    f = np.asarray(r["f.contact"], dtype=float)
+    tail = _tail_mask(t, window)
+    e = [np.asarray(r[c], dtype=float) for c in r.channels if c.startswith("e.")]
+    cfg = getattr(r, "config", None)
+    from .models import get_model
+
+    flex = get_model(cfg.model).flexible if cfg is not None else ()
+    ys = [np.asarray(r[f"q.{n}"], dtype=float) for n in flex]
+    per_row = [float(np.max(np.abs(x[tail]))) for x in e]
+    return {
+        "model": cfg.model if cfg is not None else None,
+        "t_end": float(t[-1]),
+        "t_contact": contact_time(t, f),
+        "F_final": _masked_mean(f, tail),
+        "F_peak": float(np.max(f)),
+        "F_d": float(np.linalg.norm(cfg.task.F_d)) if cfg is not None else math.nan,
+        "task_error_final": per_row,
+        "task_error_final_max": max(per_row) if per_row else math.nan,
+        "flexible_peak": max((float(np.max(np.abs(y - y[-1]))) for y in ys), default=math.nan),
+    }

@@ -19,7 +19,8 @@ from .exceptions import ConfigError
 
 
 def list_models() -> list[str]:
-    """Names of the built-in models, in registration order."""
+    """Names of the registered models: the built-ins, then the user models loaded into this
+    process by :func:`smic.compile_model`."""
     return list(_core.list_models())
 
 
@@ -29,7 +30,7 @@ def _suggest(name, options) -> str:
 
 
 def get_model(name: str) -> "Model":
-    """Return the built-in model ``name``.
+    """Return the registered model ``name`` (a built-in or a compiled user model).
 
     Raises
     ------
@@ -39,7 +40,10 @@ def get_model(name: str) -> "Model":
     if not isinstance(name, str):
         raise ConfigError(f"model = {name!r}: expected a model name; registered models: "
                           f"{', '.join(_core.list_models())}")
-    return _get_model(name)
+    from .compile import _LOADED
+
+    m = _LOADED.get(name)  # a user model: the newest compile of that name
+    return m if m is not None else _get_model(name)
 
 
 @functools.lru_cache(maxsize=None)
@@ -111,6 +115,25 @@ class Model:
         self._fspec = {f["name"]: [(i["name"], int(i["size"])) for i in f["inputs"]]
                        for f in mf["functions"]}
         self.content_hash = mf["content_hash"]
+        #: shared library of a user model ("" for a built-in)
+        self.library = core_model.library
+        self.builtin = _core.is_builtin_model(self.name) and not self.library
+
+    @property
+    def contact_surfaces(self) -> dict:
+        """The description's named contact surfaces, ``{name: {normal, offset, stiffness,
+        damping}}`` (``environment.surface.name`` in a config picks one)."""
+        return {c["name"]: {k: v for k, v in c.items() if k != "name"}
+                for c in self.manifest.get("spec", {}).get("contact_surfaces", ())}
+
+    @property
+    def spec(self):
+        """The description the model was generated from (:class:`smic.ModelSpec`)."""
+        from smic_codegen.spec import ModelSpec
+
+        if "spec" not in self.manifest:
+            raise AttributeError(f"model {self.name} was generated without a description")
+        return ModelSpec.from_dict(self.manifest["spec"])
 
     def __repr__(self):
         return f"<smic.Model {self.name!r}: X = [{', '.join(self.coordinates)}]>"

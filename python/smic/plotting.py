@@ -22,7 +22,7 @@ from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["plot_model1", "plot_channels"]
+__all__ = ["plot_model1", "plot_channels", "plot_generic"]
 
 _DPI = 150
 _K_W_DEFAULT = 1000.0  # N/m, spec §2.5
@@ -465,3 +465,37 @@ def plot_channels(
         if title:
             fig.suptitle(title)
         return _save(fig, pathlib.Path(path), dpi)
+
+
+def plot_generic(r: Any, out: str | pathlib.Path, *, prefix: str | None = None,
+                 dpi: int = _DPI) -> list[pathlib.Path]:
+    """The figures ``smic run`` writes for any model (user models): coordinates, task errors,
+    contact force and sliding variables, torques.
+
+    Parameters
+    ----------
+    r : SimResult
+    out : path
+        Output directory.
+    prefix : str, optional
+        File-name prefix, default the model name.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The written PNG files.
+    """
+    out = pathlib.Path(out)
+    model = r.config.model if getattr(r, "config", None) is not None else "model"
+    prefix = prefix or model
+    groups = [("coordinates", [c for c in r.channels if c.startswith("q.")]),
+              ("task_error", [c for c in r.channels if c.startswith("e.")]),
+              ("contact_force", ["f.contact"]),
+              ("sliding", [c for c in r.channels if c.startswith("s.")]),
+              ("torques", [c for c in r.channels if c.startswith("u.")])]
+    files = []
+    for name, chans in groups:
+        if chans:
+            files.append(plot_channels(r, chans, out / f"{prefix}_{name}.png",
+                                       title=f"{model}: {name.replace('_', ' ')}", dpi=dpi))
+    return files

@@ -571,6 +571,11 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
 
 def _dask_task(base_dict, points, columns, options):
     """One chunk on a Dask worker: plain inputs in, plain outputs (NumPy arrays, lists) out."""
+    if options.get("model_spec") is not None:
+        # a user model: the worker compiles it, or (same machine/cache) loads the cached build
+        from .compile import compile_model
+
+        compile_model(options["model_spec"])
     base = Config.from_dict(base_dict)
     design = _Design("points", list(columns), [list(c) for c in zip(*points)] if points
                      else [[] for _ in columns], {})
@@ -602,6 +607,11 @@ def _run_dask(base: Config, design: _Design, *, client, threads, chunk_size, tra
     base_dict = base.to_dict()
     opts = {"threads": threads or 1, "chunk_size": min(size, _MAX_CHUNK),
             "traj_every": traj_every}
+    from .models import get_model
+
+    m = get_model(base.model)
+    if not m.builtin:  # workers are other processes: ship the description, not the name
+        opts["model_spec"] = m.manifest.get("spec")
     bounds = [(a, min(n, a + size)) for a in range(0, n, size)]
     futures = {}
     for a, b in bounds:
@@ -951,7 +961,7 @@ def load_sweep(path) -> tuple[Config, dict]:
             over = _flatten("", raw)
             base = base.replace(over)
     else:
-        base = config_from_document(raw, path)  # the same rules as load_config
+        base = config_from_document(raw, path, base_dir=os.path.dirname(os.fspath(path)))
     kw = dict(spec)
     if "grid" in kw:
         kw["grid"] = _flatten("", kw["grid"])

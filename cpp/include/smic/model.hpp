@@ -4,34 +4,15 @@
 #include <string>
 #include <vector>
 
+#include "smic_model_abi.h"
+
 namespace smic {
 
-/// Signature of a CasADi-generated evaluation function (casadi_int = int, casadi_real = double).
-using CasadiEval = int (*)(const double** arg, double** res, int* iw, double* w, int mem);
-/// Signature of a CasADi-generated work-size query.
-using CasadiWork = int (*)(int* sz_arg, int* sz_res, int* sz_iw, int* sz_w);
-
-/// One generated function as listed in the generated registry table.
-struct FunctionEntry {
-  const char* name;       // short name, e.g. "cl_rhs" (symbol smic_<model>_<name>)
-  CasadiEval eval;        // evaluation entry point
-  CasadiWork work;        // work-size query
-  int n_in;               // number of inputs
-  int n_out;              // number of outputs
-  const int* in_sizes;    // dense size of each input (n_in)
-  const int* out_rows;    // rows of each output (n_out); outputs are dense, column-major
-  const int* out_cols;    // columns of each output (n_out)
-};
-
-/// One model as listed in the generated registry table.
-struct ModelEntry {
-  const char* name;                  // registry name
-  const FunctionEntry* functions;    // function table
-  int n_functions;                   // length of the table
-  const char* manifest;              // the model's manifest (JSON text)
-  int nq, nv, ny, m, dim_ee;         // coordinates, velocities, flexible coords, task rows, ee axes
-  int velocity_is_qdot;              // 1 if q' = v (holonomic), 0 for quasi-velocities
-};
+// The model ABI (function table + manifest) is one C header shared with the generated code.
+using CasadiEval = smic_casadi_eval;  ///< CasADi evaluation function (casadi_int = int)
+using CasadiWork = smic_casadi_work;  ///< CasADi work-size query
+using FunctionEntry = smic_function_entry;  ///< one generated function of a model's table
+using ModelEntry = smic_model_entry;        ///< what a compiled model hands to the core
 
 /// Which plant the closed loop integrates.
 enum class PlantVariant : int {
@@ -43,6 +24,7 @@ enum class PlantVariant : int {
 struct Model {
   std::string name;       // registry name
   std::string manifest;   // JSON manifest (names, units, defaults, layouts)
+  std::string library;    // shared library it was loaded from (empty: built in)
   int nq = 0;             // generalized coordinates
   int nv = 0;             // velocity coordinates of the state (nq unless quasi-velocities)
   bool velocity_is_qdot = true;  // q' = v
@@ -78,5 +60,17 @@ std::vector<std::string> list_models();
 /// The registered model `name` (built once, then shared).
 /// @throws std::invalid_argument if no model has that name (the message lists the valid ones).
 const Model& get_model(const std::string& name);
+
+/// True if `name` is a model linked into the core.
+bool is_builtin_model(const std::string& name);
+
+/// Load a model library written by smic.compile_model and register its model.
+///
+/// Loading the same content again returns the model already registered; a library with the
+/// name of a registered runtime model but other content becomes what get_model(name) returns
+/// (models handed out before keep working: libraries are never unloaded).
+/// @throws std::runtime_error if the library cannot be loaded or speaks another ABI,
+///         std::invalid_argument if it is named like a built-in model.
+const Model& load_model_library(const std::string& path);
 
 }  // namespace smic

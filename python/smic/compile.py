@@ -1,0 +1,410 @@
+"""Bring your own robot: compile a model description at run time into a per-user cache.
+
+:func:`compile_model` runs the code generator of the build (``smic_codegen.emit.generate_model``)
+on a :class:`smic.ModelSpec`, compiles the C with the system compiler into a shared library, and
+loads it into the core through the model ABI the built-ins use (``smic_model_entry``: function
+table + manifest, ``codegen/smic_codegen/abi/smic_model_abi.h``).  Everything else — configs,
+``simulate``, sweeps, plots, the model API — then works on the returned :class:`smic.Model` by its
+name, as on a built-in.
+
+The cache
+---------
+One directory per build under ``<cache>/models/<name>-<key16>/``, where ``<cache>`` is
+``$SMIC_CACHE_DIR``, else ``$XDG_CACHE_HOME/smic``, else ``~/.cache/smic``.  The key is the SHA-256
+of everything the library depends on: the canonical description, the code generator's sources
+and the ABI header, the CasADi version, the compiler's identity (path and ``--version``) and
+flags, and the smic version.  A second call with the same key loads the cached library without
+importing CasADi (well under 100 ms).  ``build.json`` records the key and the SHA-256 of the
+library; an entry whose library is missing or does not match is treated as corrupted and rebuilt.
+Builds are serialised per key by an exclusive ``flock`` on ``<entry>.lock`` and published by an
+atomic rename, so concurrent processes compiling the same model build it once and all load it.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import functools
+import hashlib
+import json
+import logging
+import os
+import secrets
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Mapping
+
+from . import _core
+from .exceptions import ConfigError, SmicError
+
+log = logging.getLogger("smic.compile")
+
+#: Optimisation flags of the generated C — the same as the build's (codegen/CMakeLists.txt), so a
+#: built-in re-described as a user model gives bitwise identical results.
+C_FLAGS = ("-O2", "-fno-math-errno")
+#: flags of a runtime model library on top of C_FLAGS
+SHARED_FLAGS = ("-fPIC", "-w", "-DSMIC_MODEL_SHARED")
+
+
+class CompileError(SmicError, RuntimeError):
+    """A model could not be generated, compiled or loaded (the message says which step and why)."""
+
+
+# --- locations and fingerprints --------------------------------------------------------------
+def cache_dir() -> Path:
+    """The model cache: ``$SMIC_CACHE_DIR``, ``$XDG_CACHE_HOME/smic`` or ``~/.cache/smic``."""
+    env = os.environ.get("SMIC_CACHE_DIR")
+    if env:
+        return Path(env).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "smic"
+
+
+def _codegen_dir() -> Path:
+    import smic_codegen
+
+    return Path(smic_codegen.__file__).resolve().parent
+
+
+@functools.lru_cache(maxsize=None)
+def _codegen_fingerprint(root: str) -> str:
+    """SHA-256 of the code generator's sources and the ABI header (what generated code depends on)."""
+    h = hashlib.sha256()
+    base = Path(root)
+    for f in sorted([*base.rglob("*.py"), *base.rglob("*.h")]):
+        if "__pycache__" in f.parts:
+            continue
+        h.update(str(f.relative_to(base)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _casadi_version() -> str:
+    try:
+        return metadata.version("casadi")
+    except metadata.PackageNotFoundError:
+        raise CompileError("casadi is not installed: smic.compile_model needs it to generate "
+                           "the model's code (pip install 'casadi>=3.6,<3.9')") from None
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler(cc_env: str | None) -> tuple[tuple[str, ...], str]:
+    """(command, identity) of the C compiler: ``$CC`` if set, else cc, gcc or clang on PATH."""
+    if cc_env:
+        cmd = tuple(shlex.split(cc_env))
+        exe = shutil.which(cmd[0]) if cmd else None
+        if exe is None:
+            raise CompileError(f"CC = {cc_env!r}: no such compiler on PATH; set CC to a C "
+                               "compiler (e.g. gcc) or unset it to use cc/gcc/clang")
+        cmd = (exe, *cmd[1:])
+    else:
+        exe = next((p for p in map(shutil.which, ("cc", "gcc", "clang")) if p), None)
+        if exe is None:
+            raise CompileError(
+                "no C compiler found (looked for $CC, cc, gcc, clang on PATH): "
+                "smic.compile_model compiles the generated model code with one. Install it — "
+                "Debian/Ubuntu: `sudo apt-get install gcc`; Fedora: `sudo dnf install gcc`; "
+                "conda: `conda install c-compiler` — or set CC to its path.")
+        cmd = (exe,)
+    try:
+        out = subprocess.run([*cmd, "--version"], capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise CompileError(f"C compiler {cmd[0]} does not run: {exc}") from None
+    if out.returncode != 0:
+        raise CompileError(f"C compiler {cmd[0]} --version failed: {out.stderr.strip()[:500]}")
+    ident = os.path.realpath(cmd[0]) + " " + " ".join(cmd[1:]) + " | " + \
+        (out.stdout.strip().splitlines() or [""])[0]
+    return cmd, ident
+
+
+# --- the description ---------------------------------------------------------------------------
+def _as_spec(spec):
+    from smic_codegen.spec import ModelSpec, SpecError
+
+    # flattened: URDF arms expanded into joints and bodies, so the key covers the URDF's
+    # contents (not its path) and the description stored with the build is self-contained
+    try:
+        if isinstance(spec, ModelSpec):
+            return spec.flattened()
+        if isinstance(spec, Mapping):
+            return ModelSpec.from_dict(dict(spec)).flattened()
+        if isinstance(spec, (str, os.PathLike)):
+            path = Path(spec)
+            if not path.is_file():
+                raise ConfigError(f"model spec {str(spec)!r}: no such file (expected a TOML "
+                                  "model description, a dict or a smic.ModelSpec)")
+            return ModelSpec.from_toml(path).flattened()
+    except SpecError as exc:
+        raise ConfigError(str(exc)) from exc
+    raise ConfigError(f"model spec: expected a smic.ModelSpec, a dict or the path of a TOML "
+                      f"description, got {type(spec).__name__}")
+
+
+def build_key(spec) -> tuple[str, dict]:
+    """The cache key of a description (hex SHA-256) and the record it hashes."""
+    cmd, ident = _compiler(os.environ.get("CC"))
+    record = {
+        "spec": spec.flattened().to_dict(),  # URDF contents, not paths
+        "codegen": _codegen_fingerprint(str(_codegen_dir())),
+        "casadi": _casadi_version(),
+        "compiler": ident,
+        "flags": [*C_FLAGS, *SHARED_FLAGS],
+        "abi": int(_core.MODEL_ABI_VERSION),
+        "smic": _smic_version(),
+    }
+    text = json.dumps(record, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest(), record
+
+
+def _smic_version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+# --- cache entries -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CacheEntry:
+    """One compiled model in the cache."""
+
+    name: str
+    key: str
+    path: Path
+    size_bytes: int
+    created: str
+    ok: bool  # library present and matching its recorded SHA-256
+    compile_seconds: float | None = None
+
+
+def _entry_dir(root: Path, name: str, key: str) -> Path:
+    return root / "models" / f"{name}-{key[:16]}"
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _read_build(entry: Path) -> dict | None:
+    try:
+        return json.loads((entry / "build.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _valid(entry: Path, key: str | None = None) -> Path | None:
+    """The entry's library if the entry is complete and intact, else None."""
+    b = _read_build(entry)
+    if not b or (key is not None and b.get("key") != key):
+        return None
+    lib = entry / str(b.get("library", ""))
+    try:
+        if lib.is_file() and _sha256(lib) == b.get("library_sha256"):
+            return lib
+    except OSError:
+        return None
+    return None
+
+
+@contextmanager
+def _locked(path: Path):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+") as f:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+
+
+def cache_entries(root: str | os.PathLike | None = None) -> list[CacheEntry]:
+    """Every compiled model in the cache (default :func:`cache_dir`), oldest first."""
+    base = Path(root) if root is not None else cache_dir()
+    out = []
+    for d in sorted((base / "models").glob("*-*")):
+        if not d.is_dir() or ".tmp-" in d.name:
+            continue
+        b = _read_build(d) or {}
+        size = sum(f.stat().st_size for f in d.rglob("*") if f.is_file())
+        out.append(CacheEntry(
+            name=b.get("name", d.name.rsplit("-", 1)[0]), key=b.get("key", ""), path=d,
+            size_bytes=size, created=b.get("created", ""), ok=_valid(d) is not None,
+            compile_seconds=b.get("seconds", {}).get("total")))
+    return sorted(out, key=lambda e: e.created)
+
+
+def clear_cache(name: str | None = None, root: str | os.PathLike | None = None) -> int:
+    """Remove the cached builds (of model ``name`` only, if given); return how many.
+
+    Libraries already loaded into this process stay usable (they are mapped in memory)."""
+    removed = 0
+    base = Path(root) if root is not None else cache_dir()
+    for e in cache_entries(base):
+        if name is None or e.name == name:
+            with _locked(e.path.with_name(e.path.name + ".lock")):
+                shutil.rmtree(e.path, ignore_errors=True)
+            e.path.with_name(e.path.name + ".lock").unlink(missing_ok=True)
+            removed += 1
+    return removed
+
+
+# --- compile -----------------------------------------------------------------------------------
+def _run(cmd: list[str], cwd: Path, what: str) -> None:
+    try:
+        out = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    except OSError as exc:
+        raise CompileError(f"{what}: cannot run {cmd[0]}: {exc}") from None
+    if out.returncode != 0:
+        (cwd / "compile.log").write_text(" ".join(cmd) + "\n" + out.stdout + out.stderr)
+        raise CompileError(f"{what} failed (exit {out.returncode}); command: {' '.join(cmd)}\n"
+                           f"{(out.stderr or out.stdout).strip()[-2000:]}")
+
+
+def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:
+    """Generate and compile into ``tmp``; return the build record (written as build.json)."""
+    t0 = time.perf_counter()
+    try:
+        from smic_codegen.emit import ABI_DIR, generate_model
+        from smic_codegen.spec_model import SpecDescription
+    except ImportError as exc:
+        raise CompileError(f"cannot import the code generator ({exc}); smic.compile_model needs "
+                           "casadi: pip install 'casadi>=3.6,<3.9'") from None
+    try:
+        gen = generate_model(SpecDescription(spec), tmp / "src")
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(f"model {spec.name}: code generation failed: {exc}") from exc
+    t_gen = time.perf_counter() - t0
+    cmd, ident = _compiler(os.environ.get("CC"))
+    inc = [f"-I{gen.directory}", f"-I{ABI_DIR}"]
+    objs = [tmp / (s.stem + ".o") for s in gen.sources]
+
+    def cc(pair):
+        src, obj = pair
+        _run([*cmd, *C_FLAGS, *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)], tmp,
+             f"compiling {src.name}")
+
+    t1 = time.perf_counter()
+    # largest first: the hot file dominates; the others fill the second core
+    pairs = sorted(zip(gen.sources, objs), key=lambda p: -p[0].stat().st_size)
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        list(pool.map(cc, pairs))
+    lib = f"libsmic_{spec.name}.{secrets.token_hex(4)}.so"
+    _run([*cmd, "-shared", "-o", str(tmp / lib), *map(str, objs), "-lm"], tmp,
+         "linking the model library")
+    for o in objs:
+        o.unlink()
+    t_cc = time.perf_counter() - t1
+    (tmp / "spec.json").write_text(json.dumps(spec.flattened().to_dict(), indent=1) + "\n")
+    return {
+        "name": spec.name, "key": key, "library": lib, "library_sha256": _sha256(tmp / lib),
+        "content_hash": gen.manifest["content_hash"], "record": record,
+        "command": [*cmd, *C_FLAGS, *SHARED_FLAGS],
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "seconds": {"codegen": round(t_gen, 3), "compile": round(t_cc, 3),
+                    "total": round(time.perf_counter() - t0, 3)},
+        "python": sys.version.split()[0],
+    }
+
+
+#: runtime models compiled or loaded in this process, by name (smic.get_model looks here first)
+_LOADED: dict[str, Any] = {}
+
+
+def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool = False,
+                  jobs: int | None = None):
+    """Generate, compile (or fetch from the cache) and load a user model.
+
+    Parameters
+    ----------
+    spec : smic.ModelSpec, dict or path
+        The description: a :class:`smic.ModelSpec`, its dict form, or a TOML file.
+    cache : path, optional
+        Cache directory (default :func:`cache_dir`).
+    force : bool
+        Rebuild even if the cache has this build.
+    jobs : int, optional
+        Parallel compiler processes (default: the number of CPUs, at most 3 — there are three
+        C files).
+
+    Returns
+    -------
+    smic.Model
+        Registered under ``spec.name``; ``smic.get_model(name)`` returns it from now on in this
+        process.  ``model.spec`` is the description, ``model.library`` the loaded library.
+
+    Raises
+    ------
+    ConfigError
+        Invalid description (names the field), or its name is a built-in model's.
+    CompileError
+        No C compiler or CasADi, the compiler failed (the message has its output), or the
+        library cannot be loaded.
+    """
+    from .models import Model
+
+    spec = _as_spec(spec)
+    if _core.is_builtin_model(spec.name):
+        raise ConfigError(f"name = {spec.name!r}: that is a built-in model; give the user model "
+                          f"another name (built-ins: {', '.join(_builtins())})")
+    root = Path(cache).expanduser() if cache is not None else cache_dir()
+    key, record = build_key(spec)
+    entry = _entry_dir(root, spec.name, key)
+    lib = None if force else _valid(entry, key)
+    if lib is None:
+        with _locked(entry.with_name(entry.name + ".lock")):
+            lib = None if force else _valid(entry, key)  # another process may have built it
+            if lib is None:
+                if entry.exists():
+                    log.info("smic: rebuilding %s (cache entry %s is incomplete or corrupted)",
+                             spec.name, entry)
+                    shutil.rmtree(entry)
+                tmp = entry.with_name(f"{entry.name}.tmp-{os.getpid()}-{secrets.token_hex(3)}")
+                shutil.rmtree(tmp, ignore_errors=True)
+                tmp.mkdir(parents=True)
+                try:
+                    b = _build(spec, key, record, tmp,
+                               jobs or min(3, os.cpu_count() or 1))
+                    (tmp / "build.json").write_text(json.dumps(b, indent=1) + "\n")
+                    os.replace(tmp, entry)
+                except BaseException as exc:
+                    failed_log = tmp / "compile.log"
+                    kept = None
+                    if failed_log.exists():  # keep the compiler's output of a failed build
+                        kept = root / "logs" / f"{entry.name}.log"
+                        kept.parent.mkdir(parents=True, exist_ok=True)
+                        shutil.move(str(failed_log), kept)
+                    shutil.rmtree(tmp, ignore_errors=True)
+                    if kept is not None and isinstance(exc, CompileError):
+                        raise CompileError(f"{exc}\n(full compiler output: {kept})") from None
+                    raise
+                log.info("smic: compiled %s in %.2f s into %s", spec.name, b["seconds"]["total"],
+                         entry)
+                with open(root / "builds.log", "a") as fh:  # one line per build (audit, tests)
+                    fh.write(f"{b['created']} {spec.name} {key} {b['seconds']['total']:.3f}s "
+                             f"pid={os.getpid()}\n")
+                lib = _valid(entry, key)
+                if lib is None:
+                    raise CompileError(f"model {spec.name}: the fresh build in {entry} does not "
+                                       "verify (disk full or concurrent deletion?)")
+    try:
+        core = _core.load_model_library(str(lib))
+    except (RuntimeError, ValueError) as exc:
+        raise CompileError(f"model {spec.name}: {exc}") from None
+    model = Model(core)
+    _LOADED[model.name] = model
+    return model
+
+
+def _builtins() -> list[str]:
+    return [n for n in _core.list_models() if _core.is_builtin_model(n)]
+
