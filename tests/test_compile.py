@@ -322,3 +322,20 @@ def test_a_failing_compiler_is_reported_with_its_output(cache, tiny_file, tmp_pa
     assert "full compiler output" in str(info.value)
     assert list((cache / "logs").glob("tiny-*.log"))
     assert smic.cache_entries() == []  # nothing half-built is left as an entry
+
+
+def test_the_tutorial_runs_as_documented(tmp_path):
+    """docs/user-models.md: `smic run docs/examples/arm3_wall.toml` — the 3-link arm on the 2-DOF
+    flexible base makes and holds contact with the wall; its numbers are the tutorial's."""
+    from smic.cli import main
+
+    out = tmp_path / "arm3"
+    assert main(["run", str(EXAMPLES / "arm3_wall.toml"), "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())["summary"]
+    assert s["model"] == "arm3"
+    assert s["t_contact"] == pytest.approx(2.993, abs=2e-3)
+    assert s["F_final"] == pytest.approx(1.636, abs=2e-3)  # the pitch-drift deficit explained there
+    assert s["task_error_final"][1] < 1e-3 and s["task_error_final"][2] < 1e-5
+    r = smic.simulate(smic.load_config(EXAMPLES / "arm3_wall.toml"), {"plant.k_phi": 4000.0})
+    assert r["f.contact"][-200:].mean() == pytest.approx(1.962, abs=2e-3)
+    assert r["f.contact"][-200:].min() > 0  # contact held to the end

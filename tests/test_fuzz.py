@@ -55,7 +55,7 @@ _value = st.recursive(_scalar, lambda inner: st.one_of(
 
 
 def _toml_key(k: str) -> str:
-    return smic.config._toml_string(k)  # quoted keys: any text is a valid key
+    return smic.config.toml_string(k)  # quoted keys: any text is a valid key
 
 
 def _toml(v) -> str:
@@ -67,7 +67,7 @@ def _toml(v) -> str:
     if isinstance(v, int):
         return str(v)
     if isinstance(v, str):
-        return smic.config._toml_string(v)
+        return smic.config.toml_string(v)
     if isinstance(v, (datetime.date, datetime.time)):  # datetime is a date
         return v.isoformat()
     if isinstance(v, list):

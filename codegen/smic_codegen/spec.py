@@ -837,7 +837,9 @@ def _to_plain(v):
 # ------------------------------------------------------------------------------------------
 # TOML writing
 # ------------------------------------------------------------------------------------------
-def _toml_string(v: str) -> str:
+def toml_string(v: str) -> str:
+    """``v`` as a TOML basic string: quote, backslash and every control character escaped
+    (also used by ``smic.config.to_toml``: one writer for both kinds of TOML file)."""
     out = []
     for ch in v:
         if ch in '"\\':
@@ -863,7 +865,7 @@ def _toml_value(v) -> str:
             return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
         return repr(v)
     if isinstance(v, str):
-        return _toml_string(v)
+        return toml_string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {v!r} to TOML")  # pragma: no cover

@@ -19,6 +19,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from smic_codegen.spec import toml_string
+
 from .exceptions import ConfigError
 
 # --------------------------------------------------------------------------- value checkers
@@ -800,26 +802,13 @@ def to_toml(cfg: Config) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _toml_string(v: str) -> str:
-    """A TOML basic string: backslash, quote and every control character escaped."""
-    out = []
-    for ch in v:
-        if ch in '"\\':
-            out.append("\\" + ch)
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
-
-
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, float)):
         return repr(float(v)) if isinstance(v, float) else str(v)
     if isinstance(v, str):
-        return _toml_string(v)
+        return toml_string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, Mapping):
