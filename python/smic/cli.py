@@ -14,7 +14,7 @@ from ._jsonutil import json_default as _json_default
 
 def _parse_value(text: str):
     """``--set`` values: TOML-ish literals (numbers, true/false, lists), else strings."""
-    import tomllib
+    from ._toml import tomllib
 
     if "\n" in text or "\r" in text:
         raise SystemExit(f"--set value {text!r}: must be a single line")

@@ -707,7 +707,7 @@ def load_config(path) -> Config:
     ``gains = "paper_strict"``) and override any of its fields in the sections; without
     ``scenario`` it must give ``model`` and is validated on the defaults.
     """
-    import tomllib
+    from ._toml import tomllib
 
     from .scenarios import scenario
 

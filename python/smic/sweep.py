@@ -932,7 +932,7 @@ def load_sweep(path) -> tuple[Config, dict]:
         "controller.k_s" = [0.5, 1.0, 2.0]
         "controller.phi" = [0.01, 0.05]
     """
-    import tomllib
+    from ._toml import tomllib
 
     from .config import config_from_document, load_config
 
