@@ -47,6 +47,12 @@ def cmd_list(args) -> int:
     for name in list_models():
         m = get_model(name)
         print(f"  {name:10s} X = [{', '.join(m.coordinates)}]  {m.doc}")
+    from .compile import cache_dir, cache_entries
+
+    cached = sorted({e.name for e in cache_entries() if e.ok} - set(list_models()))
+    if cached:
+        print(f"user models in the cache {cache_dir()} (load with smic.compile_model or a "
+              f"config's model_file): {', '.join(cached)}")
     print("scenarios:")
     for s in list_scenarios():
         print(f"  {s}")

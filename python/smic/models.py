@@ -83,6 +83,14 @@ class Model:
         Names of the recorded channels (state first, then auxiliary outputs).
     manifest : dict
         The full manifest written by the code generator.
+    spec : smic.ModelSpec
+        The description it was generated from (built-ins too).
+    builtin : bool
+        Linked into the core (False: a user model loaded by :func:`smic.compile_model`).
+    library : str
+        The shared library of a user model ("" for a built-in).
+    contact_surfaces : dict
+        The description's named contact surfaces (``environment.surface.name``).
     """
 
     def __init__(self, core_model):
