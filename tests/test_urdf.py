@@ -453,3 +453,42 @@ def test_bad_mount_is_rejected(kwargs, fragment):
 def test_missing_file(tmp_path):
     with pytest.raises(UrdfError, match="cannot read .*nope.urdf"):
         load_urdf("nope.urdf", parent="world", base_dir=tmp_path)
+
+
+# --- 4. end to end: URDF -> ModelSpec -> generated C -> compiled library vs Pinocchio ----------
+
+def test_compiled_urdf_model_matches_pinocchio(rng, tmp_path, monkeypatch):
+    """The spatial arm mounted on the flexible base, compiled at run time by smic.compile_model
+    and evaluated through the loaded library, against Pinocchio's parser of the same robot."""
+    smic = pytest.importorskip("smic")
+    monkeypatch.setenv("SMIC_CACHE_DIR", str(tmp_path / "cache"))
+    ix, iy, iz = BASE["inertia"]
+    spec = {
+        "name": "urdf_e2e", "gravity": [0, 0, "-g"],
+        "parameters": [{"name": "g", "default": 9.81, "unit": "m/s^2"},
+                       {"name": "k", "default": 1000.0, "unit": "N/m", "minimum": 0.0}],
+        "joints": [{"name": BASE["name"], "type": "prismatic", "axis": "z"}],
+        "bodies": [{"joint": BASE["name"], "mass": BASE["mass"], "com": list(BASE["com"]),
+                    "inertia": [ix, iy, iz], "name": "platform"}],
+        "flexible": {"coordinates": [BASE["name"]],
+                     "springs": [{"coordinate": BASE["name"], "stiffness": ["k"]}]},
+        "arms": [{"urdf": str(DATA / "spatial4.urdf"), "parent": BASE["name"],
+                  "origin": list(MOUNT["origin"]), "rpy": list(MOUNT["rpy"])}],
+        "end_effector": {"joint": "j4", "point": [0.05, 0, 0], "axes": ["x", "y", "z"]},
+        "task": [{"name": "x_e", "expr": "ee.x", "unit": "m"},
+                 {"name": "z_e", "expr": "ee.z", "unit": "m"}],
+    }
+    m = smic.compile_model(spec)
+    assert not m.builtin and m.coordinates[0] == BASE["name"]
+    joints, _ = _smic_model("spatial4", True)
+    assert m.coordinates == tuple(d["name"] for d in joints)
+    pin, model = _pin_model("spatial4", True)
+    data = model.createData()
+    for _ in range(10):
+        q, qd = rng.uniform(-2.0, 2.0, m.nq), rng.uniform(-3.0, 3.0, m.nq)
+        q_pin, v_pin, perm = _pin_config(model, joints, q, qd)
+        M_pin = np.array(pin.crba(model, data, q_pin), copy=True)
+        M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
+        nle_pin = np.array(pin.nonLinearEffects(model, data, q_pin, v_pin), copy=True)
+        np.testing.assert_allclose(m.mass_matrix(q)[np.ix_(perm, perm)], M_pin, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(m.nonlinear_effects(q, qd)[perm], nle_pin, rtol=0, atol=1e-10)
