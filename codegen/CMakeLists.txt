@@ -24,10 +24,11 @@ set(_terms "")
 set(_entries "")
 set(_outputs "${SMIC_GEN_DIR}/registry_table.inc")
 foreach(m IN LISTS SMIC_MODELS)
-  list(APPEND _hot "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c")
+  list(APPEND _hot "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c")
   list(APPEND _terms "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c")
   list(APPEND _entries "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c")
-  list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c"
+  list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c"
+       "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.h"
        "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c"
        "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.h" "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.h"
        "${SMIC_GEN_DIR}/${m}/manifest.json")

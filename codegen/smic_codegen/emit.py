@@ -2,7 +2,8 @@
 
 Per model ``<name>`` under ``OUT/<name>/``:
 
-* ``smic_<name>_hot.c/.h``   the fused closed-loop functions (the simulation hot path),
+* ``smic_<name>_hot.c/.h``, ``smic_<name>_hot2.c/.h``   the fused closed-loop functions (the
+  simulation hot path), split in two files of about equal size so two cores compile them,
 * ``smic_<name>_terms.c/.h`` the separate model terms (tests, inspection, Python model API),
 * ``manifest.json``          dims, names, units, defaults, layouts, functions, versions, hash.
 
@@ -140,7 +141,7 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     version-tagged ``smic_model_entry_v<ABI>`` the core looks up with ``dlsym``.
     """
     lines = [banner.rstrip("\n"), f'#include "{ABI_HEADER}"',
-             f'#include "smic_{name}_hot.h"', f'#include "smic_{name}_terms.h"', ""]
+             *[f'#include "{stem}.h"' for stem in source_stems(name)], ""]
     rows = []
     for f in manifest["functions"]:
         sym = f["symbol"]
@@ -169,13 +170,18 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     return "\n".join(lines)
 
 
+def source_stems(name: str) -> tuple[str, str, str]:
+    """Stems of the generated C files of model ``name`` besides its entry (hot, hot2, terms)."""
+    return f"smic_{name}_hot", f"smic_{name}_hot2", f"smic_{name}_terms"
+
+
 @dataclass
 class GeneratedModel:
     """What :func:`generate_model` wrote for one model."""
 
     name: str
     directory: Path
-    sources: list   # C sources: hot, terms, entry (compile each separately)
+    sources: list   # C sources: hot, hot2, terms, entry (compile each separately)
     manifest: dict
 
 
@@ -193,8 +199,15 @@ def generate_model(desc, out: str | Path) -> GeneratedModel:
     prefix = f"smic_{name}_"
     hot = [_renamed(prefix, g.fn) for g in fs.functions if g.hot]
     rest = [_renamed(prefix, g.fn) for g in fs.functions if not g.hot]
+    # The hot functions are most of the compile time: two files balanced by instruction count
+    # (greedy, largest first) keep both cores busy.  Each function's code does not depend on
+    # which file it is in, so results do not either.
+    halves = ([], [])
+    for f in sorted(hot, key=lambda f: -f.n_instructions()):
+        min(halves, key=lambda h: sum(g.n_instructions() for g in h)).append(f)
     texts = {}
-    for stem, fns in ((f"smic_{name}_hot", hot), (f"smic_{name}_terms", rest)):
+    hot_stem, hot2_stem, terms_stem = source_stems(name)
+    for stem, fns in ((hot_stem, halves[0]), (hot2_stem, halves[1]), (terms_stem, rest)):
         texts[stem] = _generate_c(mdir, stem, fns)
     manifest = manifest_of(fs)
     digest = hashlib.sha256()
