@@ -936,6 +936,14 @@ class _Validator:
         if v in RESERVED:
             _fail(path, v, f"reserved name; not allowed: {', '.join(RESERVED)}")
 
+    def _unique_name(self, path, name, seen, noun, table):
+        """``<path>.name`` is an identifier not in ``seen`` (the names of ``table`` so far),
+        which it then joins."""
+        self._ident(f"{path}.name", name, f"a {noun}")
+        if name in seen:
+            _fail(f"{path}.name", name, f"duplicate {noun} (also {table}[{seen.index(name)}])")
+        seen.append(name)
+
     @staticmethod
     def _number(path, v, *, minimum=None, strict=False):
         if not _is_number(v):
@@ -1018,11 +1026,7 @@ class _Validator:
         for i, p in enumerate(self.s.parameters):
             path = f"parameters[{i}]"
             self._inst(path, p, Parameter)
-            self._ident(f"{path}.name", p.name, "a parameter name")
-            if p.name in seen:
-                _fail(f"{path}.name", p.name, f"duplicate parameter (also parameters"
-                                              f"[{seen.index(p.name)}])")
-            seen.append(p.name)
+            self._unique_name(path, p.name, seen, "parameter", "parameters")
             self._number(f"{path}.default", p.default)
             self._type(f"{path}.unit", p.unit, str, "a unit string")
             self._type(f"{path}.doc", p.doc, str, "a string")
@@ -1345,10 +1349,7 @@ class _Validator:
         for i, r in enumerate(rows):
             path = f"task[{i}]"
             self._inst(path, r, TaskRowSpec)
-            self._ident(f"{path}.name", r.name, "a task row name")
-            if r.name in seen:
-                _fail(f"{path}.name", r.name, "duplicate task row name")
-            seen.append(r.name)
+            self._unique_name(path, r.name, seen, "task row name", "task")
             if not isinstance(r.expr, str):
                 _fail(f"{path}.expr", r.expr, "expected an expression string over coordinates, "
                                               "parameters and ee.x, ee.y, ee.z")
@@ -1368,10 +1369,7 @@ class _Validator:
         for i, c in enumerate(self.s.contact_surfaces):
             path = f"contact_surfaces[{i}]"
             self._inst(path, c, ContactSurfaceSpec)
-            self._ident(f"{path}.name", c.name, "a surface name")
-            if c.name in seen:
-                _fail(f"{path}.name", c.name, "duplicate surface name")
-            seen.append(c.name)
+            self._unique_name(path, c.name, seen, "surface name", "contact_surfaces")
             self._numbers(f"{path}.normal", c.normal, de)
             if not any(c.normal):
                 _fail(f"{path}.normal", c.normal, "must not be zero")
