@@ -339,3 +339,12 @@ def test_the_tutorial_runs_as_documented(tmp_path):
     r = smic.simulate(smic.load_config(EXAMPLES / "arm3_wall.toml"), {"plant.k_phi": 4000.0})
     assert r["f.contact"][-200:].mean() == pytest.approx(1.962, abs=2e-3)
     assert r["f.contact"][-200:].min() > 0  # contact held to the end
+
+
+def test_jobs_is_validated_and_is_cached_reports_the_cache(cache, tiny_file):
+    for bad in (0, -2, 1.5, "2", True):
+        with pytest.raises(smic.ConfigError, match=r"jobs = .*whole number >= 1"):
+            smic.compile_model(tiny_file, jobs=bad)
+    assert not smic_compile.is_cached(tiny_file)
+    smic.compile_model(tiny_file, jobs=1)
+    assert smic_compile.is_cached(tiny_file) and len(_builds(cache)) == 1

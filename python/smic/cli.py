@@ -216,14 +216,12 @@ def _fmt(v) -> str:
 
 
 def cmd_compile(args) -> int:
-    from .compile import _entry_dir, _valid, build_key, _as_spec, cache_dir, compile_model
+    from .compile import cache_dir, compile_model, is_cached
 
-    spec = _as_spec(args.target)
-    key, _ = build_key(spec)
     root = Path(args.cache) if args.cache else cache_dir()
-    hit = not args.force and _valid(_entry_dir(root, spec.name, key), key) is not None
+    hit = not args.force and is_cached(args.target, root)
     t0 = time.perf_counter()
-    m = compile_model(spec, cache=root, force=args.force)
+    m = compile_model(args.target, cache=root, force=args.force)
     dt = time.perf_counter() - t0
     print(f"smic compile {args.target}: model {m.name} ({'cache hit' if hit else 'compiled'} in "
           f"{dt:.2f} s)\n  X = [{', '.join(m.coordinates)}]\n  v = [{', '.join(m.velocities)}]"

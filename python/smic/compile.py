@@ -333,7 +333,7 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     force : bool
         Rebuild even if the cache has this build.
     jobs : int, optional
-        Parallel compiler processes (default: the number of CPUs, at most 3 — there are three
+        Parallel compiler processes (default: the number of CPUs, at most 4 — there are four
         C files).
 
     Returns
@@ -352,6 +352,9 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     """
     from .models import Model
 
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise ConfigError(f"jobs = {jobs!r}: expected a whole number >= 1 of compiler "
+                          "processes (or None: one per CPU, at most 4)")
     spec = _as_spec(spec)
     if _core.is_builtin_model(spec.name):
         raise ConfigError(f"name = {spec.name!r}: that is a built-in model; give the user model "
@@ -373,7 +376,7 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
                 tmp.mkdir(parents=True)
                 try:
                     b = _build(spec, key, record, tmp,
-                               jobs or min(3, os.cpu_count() or 1))
+                               jobs or min(4, os.cpu_count() or 1))
                     (tmp / "build.json").write_text(json.dumps(b, indent=1) + "\n")
                     os.replace(tmp, entry)
                 except BaseException as exc:
@@ -403,6 +406,14 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     model = Model(core)
     _LOADED[model.name] = model
     return model
+
+
+def is_cached(spec, cache: str | os.PathLike | None = None) -> bool:
+    """True if :func:`compile_model` would load ``spec`` from the cache without building it."""
+    spec = _as_spec(spec)
+    key, _ = build_key(spec)
+    root = Path(cache).expanduser() if cache is not None else cache_dir()
+    return _valid(_entry_dir(root, spec.name, key), key) is not None
 
 
 def _builtins() -> list[str]:
