@@ -47,8 +47,9 @@ def _impedance_residuals(r, rows):
     c = r.config.controller
     M_m, B_m, K_m, K_f, F2, A = (np.array(getattr(c, k)) for k in ("M_m", "B_m", "K_m", "K_f", "F2", "A"))
     t = r.time
-    e = np.column_stack([r[f"e.{i}"] for i in range(3)])
-    s = np.column_stack([r[f"s.{i}"] for i in range(3)])
+    m = smic.get_model(r.config.model)
+    e = np.column_stack([r[m.channel("error", row)] for row in m.task_rows])
+    s = np.column_stack([r[m.channel("sliding", row)] for row in m.task_rows])
     n = np.array(r.meta["normal"])
     F = np.column_stack([r["f.contact"] * n[0], r["f.contact"] * n[1], 0 * t])
     ef = F - np.array(r.config.task.F_d)
@@ -85,7 +86,8 @@ def test_v13_sliding_surface_invariance_on_rigid_plant(case):
     """Exact slow plant, k_m = 0, compensation on, s(0) = 0: s stays 0 and e follows (13)."""
     r = smic.simulate(smic.scenario(case), {"sim.plant": "rigid", "controller.k_m": 0.0,
                                             "sim.record_every": 1})
-    s = np.column_stack([r[f"s.{i}"] for i in range(3)])
+    m = smic.get_model(r.config.model)
+    s = np.column_stack([r[m.channel("sliding", row)] for row in m.task_rows])
     assert np.max(np.abs(s)) <= 1e-7
     # direct integration of (13) driven by the logged force: exact for a piecewise-linear
     # force (first-order hold, matrix exponential), independent of smic's integrator
@@ -100,11 +102,11 @@ def test_v13_sliding_surface_invariance_on_rigid_plant(case):
     ef = np.column_stack([r["f.contact"] * n[0], r["f.contact"] * n[1], 0 * t]) - Fd
     As = np.block([[np.zeros((3, 3)), np.eye(3)], [-Mi @ K, -Mi @ B]])
     Bs = np.vstack([np.zeros((3, 3)), -Mi @ Kf])
-    e0 = np.array([r[f"e.{i}"][0] for i in range(3)])
-    zc0 = np.array([r[f"zc.{i}"][0] for i in range(3)])
+    e0 = np.array([r[m.channel("error", row)][0] for row in m.task_rows])
+    zc0 = np.array([r[m.channel("compensator", row)][0] for row in m.task_rows])
     ed0 = -np.array(c.F1) @ e0 - np.array(c.F2) @ zc0  # s(0) = 0
     _, _, z = lsim((As, Bs, np.eye(6), np.zeros((6, 3))), ef, t, X0=np.concatenate([e0, ed0]))
-    e = np.column_stack([r[f"e.{i}"] for i in range(3)])
+    e = np.column_stack([r[m.channel("error", row)] for row in m.task_rows])
     err = np.max(np.abs(z[:, :3] - e))
     assert err <= 1e-6, err
 
@@ -134,7 +136,7 @@ def test_v17_impedance_equilibrium(K_m, K_f):
     r = smic.simulate(smic.scenario("model1-wall"),
                       {"controller.K_m": [K_m, K_m, 100.0], "controller.K_f": [K_f, K_f, 0.0],
                        "controller.B_m": B, "sim.t_final": 10.0})
-    assert abs(r["e.0"][-1]) < 1e-6
+    assert abs(r["e.x_e"][-1]) < 1e-6
     assert abs(r["f.contact"][-1] - 2.25) < 1e-3
 
 
@@ -142,7 +144,7 @@ def test_v13_contrast_without_compensation_the_surface_moves():
     """Paper-strict (no contact-force compensation): the contact force disturbs s (can fail)."""
     r = smic.simulate(smic.scenario("model1-wall", gains="paper_strict"),
                       {"sim.plant": "rigid", "controller.k_m": 0.0, "sim.record_every": 1})
-    assert np.max(np.abs(r["s.0"])) > 1e-4
+    assert np.max(np.abs(r["s.x_e"])) > 1e-4
 
 
 def test_classical_impedance_baseline_reaches_the_force():

@@ -87,12 +87,12 @@ def _common(t, data, case, k=K):
         data[f"qd.{c}"] = np.gradient(data[f"q.{c}"], t)
     data.setdefault("u.theta1", 3.0 + 0.2 * np.sin(t))
     data.setdefault("u.theta2", 0.3 + 0.1 * np.cos(t))
-    data["xd.2"] = 0.1 * t
-    data["e.0"] = data["ee.x"] - data["xd.0"]
-    data["e.1"] = data["ee.y"] - data["xd.1"]
-    data["e.2"] = data["q.x"] - data["xd.2"]
-    for i in range(3):
-        data[f"s.{i}"] = 1e-4 * np.tanh(data[f"e.{i}"])
+    data["xd.x_b"] = 0.1 * t
+    data["e.x_e"] = data["ee.x"] - data["xd.x_e"]
+    data["e.y_e"] = data["ee.y"] - data["xd.y_e"]
+    data["e.x_b"] = data["q.x"] - data["xd.x_b"]
+    for row in ("x_e", "y_e", "x_b"):
+        data["s." + row] = 1e-4 * np.tanh(data["e." + row])
     normal = (1.0, 0.0) if case == "wall" else (0.0, 1.0)
     meta = {
         "case": case,
@@ -144,8 +144,8 @@ def make_wall(
         "ee.y": ee_y,
         "f.contact": f,
         "u.x": f + fx_offset,
-        "xd.0": xd0,
-        "xd.1": xd1,
+        "xd.x_e": xd0,
+        "xd.y_e": xd1,
     }
     r = _common(t, data, "wall")
     r.meta.update(meta_extra or {})
@@ -184,8 +184,8 @@ def make_roof(
         "ee.y": ee_y,
         "f.contact": f,
         "u.x": np.full_like(t, fx),
-        "xd.0": xd0,
-        "xd.1": xd1,
+        "xd.x_e": xd0,
+        "xd.y_e": xd1,
     }
     return _common(t, data, "roof", k=k)
 
@@ -479,7 +479,7 @@ def test_plot_model1_writes_pngs(tmp_path, maker):
 
 def test_plot_channels(tmp_path):
     r = make_wall()
-    p = plotting.plot_channels(r, ["q.theta1", "u.x", "s.0"], tmp_path / "sub" / "ch.png",
+    p = plotting.plot_channels(r, ["q.theta1", "u.x", "s.x_e"], tmp_path / "sub" / "ch.png",
                                title="channels")
     assert p.exists() and p.stat().st_size > 5_000
     w, h = _png_size(p)
@@ -495,7 +495,7 @@ def test_channel_units():
     assert plotting._unit("qd.x") == "m/s"
     assert plotting._unit("u.theta2") == "N·m"
     assert plotting._unit("u.x") == "N"
-    assert plotting._unit("s.1") == "m/s"
+    assert plotting._unit("s.y_e") == "m/s"
     assert plotting._unit("q.y", {"q.y": "mm"}) == "mm"
 
 

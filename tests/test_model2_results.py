@@ -178,8 +178,8 @@ def make(*, t0=2.7501, tau=0.1, f_offset=0.0, f_spike=0.0, f_gap=None, no_contac
         data[f"qd.{k}"] = np.gradient(q[k], t)
     data["qd.theta_l"], data["qd.theta_r"] = thd_l, thd_r
     data.update({"ee.x": ee_x, "ee.y": ee_y, "ee.z": ee_z, "f.contact": f})
-    for i, xd in enumerate((xd0, xd1, xd2, xd3, xd4)):
-        data[f"xd.{i}"] = xd
+    for row, xd in zip(("heading", "pitch", "x_e", "y_e", "z_e"), (xd0, xd1, xd2, xd3, xd4)):
+        data["xd." + row] = xd
     for i, n in enumerate(("theta_l", "theta_r", "theta1", "theta2", "theta3", "theta4")):
         data[f"u.{n}"] = (i + 1) * np.sin(t + i)
     meta = {"model": "model2", "case": "wall", "F_d": F_D, "K_w": 1000.0,

@@ -18,7 +18,7 @@ def test_public_model_api(model1):
     assert model1.coordinates == ("y", "x", "theta1", "theta2")
     assert model1.flexible == ("y",) and model1.rigid == ("x", "theta1", "theta2")
     assert model1.parameters["k"] == 2000.0 and model1.parameter_units["k"] == "N/m"
-    for ch in ("q.y", "qd.theta2", "ee.x", "ee.y", "f.contact", "u.x", "u.theta1", "s.0"):
+    for ch in ("q.y", "qd.theta2", "ee.x", "ee.y", "f.contact", "u.x", "u.theta1", "s.x_e"):
         assert ch in model1.channels
 
 

@@ -60,6 +60,9 @@ class ModelDescription:
     ee_axes: tuple = ("x", "y")
     #: numeric (m, dim_ee) matrix mapping the world force on the environment to task force
     force_map: tuple = ()
+    #: named contact surfaces, plain dicts {name, normal, offset, stiffness, damping} (defaults
+    #: for configs; not in the generated code)
+    contact_surfaces: tuple = ()
     #: emit the Christoffel matrix C(q, qd) (differentiates M: only for small models)
     emit_coriolis_matrix: bool = True
 

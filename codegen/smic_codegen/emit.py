@@ -23,6 +23,7 @@ from pathlib import Path
 import casadi as ca
 
 from . import __version__
+from .channels import roles
 from .function_set import FunctionSet, build
 from .registry import MODELS, get
 
@@ -98,6 +99,8 @@ def manifest_of(fs: FunctionSet) -> dict:
         },
         "channels": {"state": fs.state_names, "state_units": fs.state_units,
                      "aux": fs.aux_names, "aux_units": fs.aux_units},
+        # the one place the library reads a model's roles (and role -> channel names) from
+        "roles": roles(d),
         "functions": funcs,
         "versions": {"casadi": ca.__version__, "smic_codegen": __version__},
         # the plain-data description the model was generated from (smic.Model.spec)

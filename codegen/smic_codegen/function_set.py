@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
+from .channels import AUX_GROUPS, STATE_GROUPS, channel_list
 from .conditioning import sigma_min_primary
 from .description import ModelDescription
 from .mechanics import christoffel, ldl_solve
@@ -125,7 +126,7 @@ def build(d: ModelDescription) -> FunctionSet:
     d'Alembert projection, spec §3.3), so one controller and one closed loop serve both kinds.
     """
     S = _Sym(d)
-    nq, nv, ny, ns, m, de = d.nq, d.nv, d.ny, d.nslow, d.m, d.dim_ee
+    nq, nv, ny, ns, m = d.nq, d.nv, d.ny, d.nslow, d.m
     q, qd, v, p = S.q, S.qd, S.v, S.p
     P = S.P
     tree = d.tree(P)
@@ -313,6 +314,24 @@ def build(d: ModelDescription) -> FunctionSet:
         sigma = sigma_min_primary(Jk, w_sec)
         return dict(tau=tau, s=s, e=e, ed=ed, Zc_dot=Zc_dot, Is_dot=s, xd=xd, sigma_min=sigma)
 
+    # gravity stiffness dG1/dy (zero in model 1) for the quasi-static channels
+    f_G1y = ca.Function("gravity_stiffness", [q, p], [ca.jacobian(f_Gv(q, p)[:ny], q)[:, :ny]])
+
+    def quasi_static_flexible(qv, Qc1, road, P_vec, newton_steps=3):
+        """Where the flexible coordinates would sit with the fast dynamics at rest: the root of
+        f_s(y - u_r) + G1(y, Theta) = Q_c1 with Theta measured and the contact force Q_c1 of the
+        measured state; Newton's method from the measured y (a fixed number of steps keeps it
+        branch-free; exact after one step for a linear spring with constant G1, as in model 1).
+        """
+        y, Th, ur = qv[:ny], qv[ny:], road[:ny]
+        for _ in range(newton_steps):
+            qy = ca.vertcat(y, Th)
+            fs_y, K_y, _ = f_fs(y - ur, P_vec)
+            residual = fs_y + f_Gv(qy, P_vec)[:ny] - Qc1
+            # a general solve: K + dG1/dy is symmetric in value but not always in sparsity
+            y = y - ca.solve(K_y + f_G1y(qy, P_vec), residual)
+        return y
+
     x = S.x
     qx, vx = x[:nq], x[nq:nq + nv]
     Zc, Is = x[nq + nv:nq + nv + m], x[nq + nv + m:]
@@ -334,7 +353,11 @@ def build(d: ModelDescription) -> FunctionSet:
             vdot = ca.vertcat(road[2 * ny:], Thdd)
         xdot = ca.vertcat(f_qdot(qx, vx, p), vdot, ctl["Zc_dot"], ctl["Is_dot"])
         E = f_E(qx, vx, road, p)
-        aux = ca.vertcat(pe, Fn, tau, ctl["s"], ctl["e"], ctl["xd"], E, ctl["sigma_min"])
+        by_role = {"end_effector": pe, "contact_force": Fn, "input": tau, "sliding": ctl["s"],
+                   "error": ctl["e"], "reference": ctl["xd"], "energy": E,
+                   "sigma_min": ctl["sigma_min"],
+                   "quasi_static": quasi_static_flexible(qx, Qc[:ny], road, p)}
+        aux = ca.vertcat(*[by_role[g.role] for g in AUX_GROUPS])  # the order channels.py defines
         return xdot, aux
 
     ins = [x, S.ref, S.road, p, S.pm, S.pc, S.pe, S.hold]
@@ -399,20 +422,6 @@ def build(d: ModelDescription) -> FunctionSet:
         "pc": controller_layout(d),
         "pe": environment_layout(d),
     }
-    cn = [c.name for c in d.coordinates]
-    cu = [c.unit for c in d.coordinates]
-    vn = list(d.velocities)
-    fs.state_names = ([f"q.{c}" for c in cn] + [f"qd.{c}" for c in vn]
-                      + [f"zc.{i}" for i in range(m)] + [f"is.{i}" for i in range(m)])
-    fs.state_units = (cu + list(d.velocity_units) + list(d.task_units) + list(d.task_units))
-    fs.aux_names = ([f"ee.{a}" for a in d.ee_axes] + ["f.contact"]
-                    + [f"u.{c}" for c in vn[ny:]] + [f"s.{i}" for i in range(m)]
-                    + [f"e.{i}" for i in range(m)] + [f"xd.{i}" for i in range(m)] + ["energy"]
-                    + ["jac.sigma_min"])
-    tau_units = ["N" if u == "m/s" else "N*m" for u in d.velocity_units[ny:]]
-    fs.aux_units = (["m"] * de + ["N"] + tau_units + [u + "/s" for u in d.task_units]
-                    + list(d.task_units) + list(d.task_units) + ["J"]
-                    # SI values of mixed units (rows in m or rad, per m or rad of the slow
-                    # coordinates), the numbers k_m is added to: see conditioning.py
-                    + ["1"])
+    fs.state_names, fs.state_units = channel_list(STATE_GROUPS, d)
+    fs.aux_names, fs.aux_units = channel_list(AUX_GROUPS, d)
     return fs

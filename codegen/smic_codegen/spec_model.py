@@ -14,6 +14,7 @@ the generated files are compared against golden copies in the model-description 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -124,6 +125,7 @@ class SpecDescription(ModelDescription):
         self.angle_rows = tuple(i for i, r in enumerate(spec.task) if r.angle)
         self.force_map = tuple(self._force_row(r) for r in spec.task)
         self.emit_coriolis_matrix = spec.emit_coriolis_matrix
+        self.contact_surfaces = tuple(dataclasses.asdict(c) for c in spec.contact_surfaces)
 
     def _force_row(self, r) -> tuple:
         if r.force is not None:

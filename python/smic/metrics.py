@@ -17,7 +17,7 @@ Any object ``r`` with
     ``(nt,)`` float array for a channel name. Channels used here: ``q.y`` (platform vertical
     position [m]), ``q.x`` (base x [m]), ``ee.x``, ``ee.y`` (end-effector world position [m]),
     ``f.contact`` (contact normal force magnitude F_n >= 0 [N]), ``u.x`` (base force F_x [N]),
-    ``xd.0``, ``xd.1`` (desired x_e,d, y_e,d [m]), ``xd.2`` (x_b,ref [m], only as fallback).
+    ``xd.x_e``, ``xd.y_e`` (desired x_e,d, y_e,d [m]), ``xd.x_b`` (x_b,ref [m], only as fallback).
 ``r.meta``
     dict with ``case`` (``"wall"`` or ``"roof"``), ``F_d`` [N], ``k`` [N/m], ``y_st`` [m],
     ``normal`` (2-tuple), ``base_velocity`` [m/s], ``x_target`` [m], ``dt`` [s]. Optional:
@@ -304,11 +304,11 @@ class _Signals(_ChannelCache):
 
 
     def base_ref(self) -> np.ndarray:
-        """x_b reference [m], shape (nt,): ``base_velocity * t`` or else channel ``xd.2``."""
+        """x_b reference [m], shape (nt,): ``base_velocity * t`` or else channel ``xd.x_b``."""
         if "base_velocity" in self.meta:
             return float(self.meta["base_velocity"]) * self.t
         try:
-            return self["xd.2"]
+            return self["xd.x_b"]
         except KeyError:
             return _DEFAULT_V_B * self.t
 
@@ -411,7 +411,7 @@ def _core(s: _Signals) -> dict[str, float]:
     dev = y - y_eq
     late = _after_mask(t, t_c + 0.5)  # all False without contact
     x_e, y_e = s["ee.x"], s["ee.y"]
-    x_ed, y_ed = s["xd.0"], s["xd.1"]
+    x_ed, y_ed = s["xd.x_e"], s["xd.y_e"]
     base_err = s["q.x"] - s.base_ref()
     if math.isnan(t_c):
         lost = math.nan
@@ -764,7 +764,7 @@ def generic_summary(r: Any, *, window: float = 1.0) -> dict[str, Any]:
     Parameters
     ----------
     r : SimResult
-        Any model's result (channels ``f.contact``, ``e.<i>``, ``q.<name>``).
+        Any model's result (channels ``f.contact``, ``e.<task row>``, ``q.<name>``).
     window : float
         Length of the final window [s] for the settled values.
 

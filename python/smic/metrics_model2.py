@@ -20,7 +20,7 @@ Any object ``r`` with
     coordinates ``z_b, theta_b, phi_b, x_b, y_b, psi_b, theta_l, theta_r, theta1..theta4``
     [m or rad]; ``qd.<velocity>`` for the 9 state velocities ``z_b, theta_b, phi_b, theta_l,
     theta_r, theta1..theta4`` [m/s or rad/s] (base speed, M2-9b); ``ee.x``, ``ee.y``,
-    ``ee.z`` [m]; ``f.contact`` (F_n >= 0 [N]); ``xd.2``, ``xd.4`` (desired x_e,d, z_e,d [m]).
+    ``ee.z`` [m]; ``f.contact`` (F_n >= 0 [N]); ``xd.x_e``, ``xd.z_e`` (desired x_e,d, z_e,d [m]).
 ``r.meta``
     dict; used: ``F_d`` [N] (default 2.5), ``dt`` [s] (default: median sample spacing).
 ``r.config`` (optional)
@@ -306,8 +306,8 @@ def _core(s: _Signals, velocity_map=None) -> dict[str, Any]:
     e_head = np.abs(_wrap(heading - _HEADING_D))
     after_ref = _after(t, 2.5)
     ey = s["ee.y"] - _Y_D
-    ex = s["ee.x"] - s["xd.2"]
-    ez = s["ee.z"] - s["xd.4"]
+    ex = s["ee.x"] - s["xd.x_e"]
+    ez = s["ee.z"] - s["xd.z_e"]
     th, ph = s["q.theta_b"], s["q.phi_b"]
     speed = _base_speed(s)
 

@@ -75,6 +75,15 @@ class Model:
         Names of X, flexible (fast) coordinates first.
     flexible, rigid : tuple of str
         Fast and slow coordinate names.
+    task_rows, task_units : tuple of str
+        Names and units of the task rows (m).
+    task_angles : tuple of bool
+        Which task rows are angles (their error is wrapped to (-pi, pi]).
+    actuated : tuple of str
+        The actuated coordinates: the slow velocities, each driven by input channel ``u.<name>``.
+    roles : dict
+        The manifest's ``roles`` section, the single source of the above and of the channel
+        names per role (see :meth:`channel`).
     parameters : mapping
         ``{name: default value}`` of the plant parameters, SI units.
     parameter_units : mapping
@@ -106,11 +115,14 @@ class Model:
         self.nv = mf["dims"]["nv"]
         self.velocities = tuple(mf["velocities"])
         self.nslow = self.nv - ny
-        self.flexible = self.coordinates[:ny]
+        self.roles = mf["roles"]
+        self.flexible = tuple(f["coordinate"] for f in self.roles["flexible"])
         self.rigid = self.coordinates[ny:]
-        self.task_rows = tuple(mf["task"]["rows"])
-        self.task_units = tuple(mf["task"]["units"])
-        self.ee_axes = tuple(mf["ee_axes"])
+        self.task_rows = tuple(r["name"] for r in self.roles["task_rows"])
+        self.task_units = tuple(r["unit"] for r in self.roles["task_rows"])
+        self.task_angles = tuple(bool(r["angle"]) for r in self.roles["task_rows"])
+        self.actuated = tuple(a["coordinate"] for a in self.roles["actuated"])
+        self.ee_axes = tuple(self.roles["end_effector_axes"])
         self.layouts = mf["layouts"]
         self._pentries = {e["name"]: e for e in self.layouts["p"]["entries"]}
         self.parameters = MappingProxyType({k: float(e["default"]) for k, e in self._pentries.items()})
@@ -132,7 +144,48 @@ class Model:
         """The description's named contact surfaces, ``{name: {normal, offset, stiffness,
         damping}}`` (``environment.surface.name`` in a config picks one)."""
         return {c["name"]: {k: v for k, v in c.items() if k != "name"}
-                for c in self.manifest.get("spec", {}).get("contact_surfaces", ())}
+                for c in self.roles["contact_surfaces"]}
+
+    def channel(self, role: str, name: str | None = None) -> str:
+        """The name of the recorded channel of ``role`` for member ``name``.
+
+        Parameters
+        ----------
+        role : str
+            A key of ``roles["channels"]``: per coordinate ``"coordinate"`` (q), per velocity
+            ``"velocity"`` (v), per task row ``"error"``, ``"reference"``, ``"sliding"``,
+            ``"compensator"``, ``"sliding_integral"``, per actuated coordinate ``"input"``, per
+            end-effector axis ``"end_effector"``, per flexible coordinate ``"quasi_static"``;
+            scalar roles ``"contact_force"``, ``"energy"``, ``"sigma_min"`` (no ``name``).
+        name : str, optional
+            The member (task row, coordinate, axis, ...); None for a scalar role.
+
+        Returns
+        -------
+        str
+            E.g. ``model1.channel("error", "x_e") == "e.x_e"``.
+
+        Raises
+        ------
+        ConfigError
+            Unknown role, or a name the role has no channel for (the message lists the allowed
+            ones).
+        """
+        table = self.roles["channels"]
+        if role not in table:
+            raise ConfigError(f"channel role = {role!r}: unknown{_suggest(role, table)}; "
+                              f"allowed: {', '.join(table)}")
+        members = table[role]
+        if isinstance(members, str):  # a scalar channel
+            if name is not None:
+                raise ConfigError(f"channel {role!r}: a single channel ({members!r}), takes no "
+                                  f"name, got {name!r}")
+            return members
+        if name not in members:
+            raise ConfigError(f"channel {role!r}: name = {name!r} is not one of model "
+                              f"{self.name}'s{_suggest(name, members)}; allowed: "
+                              f"{', '.join(members)}")
+        return members[name]
 
     @property
     def spec(self):

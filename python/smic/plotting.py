@@ -50,6 +50,7 @@ _RC = {
 _SIM = {"color": "C0", "lw": 1.4}
 _SIM2 = {"color": "C3", "lw": 1.4}
 _DES = {"color": "k", "ls": "--", "lw": 1.0}
+_MODEL1_REF = ("xd.x_e", "xd.y_e")  # reference channels of the end-effector rows 0, 1
 _CONTACT = {"color": "0.35", "ls": ":", "lw": 1.1}
 _WALL = {"color": "C2", "ls": "-.", "lw": 1.0}
 
@@ -152,9 +153,9 @@ class _Data:
         if "wall_position" in self.meta:
             return float(self.meta["wall_position"])
         if self.case == "wall":
-            x_d = float(self.meta.get("x_target", self["xd.0"][-1]))
+            x_d = float(self.meta.get("x_target", self["xd.x_e"][-1]))
         else:
-            x_d = float(self["xd.1"][-1])
+            x_d = float(self["xd.y_e"][-1])
         return x_d - self.F_d / self.K_w
 
 
@@ -171,7 +172,7 @@ def _time_axis(ax, t: np.ndarray, label: bool = True) -> None:
 def _panel_ee(ax, d: _Data, row: int, full: bool = True) -> None:
     comp = "x" if row == 0 else "y"
     ax.plot(d.t, d[f"ee.{comp}"], **_SIM, label=f"$ {comp}_e$")
-    ax.plot(d.t, d[f"xd.{row}"], **_DES, label=f"$ {comp}_{{e,d}}$ (desired)")
+    ax.plot(d.t, d[_MODEL1_REF[row]], **_DES, label=f"$ {comp}_{{e,d}}$ (desired)")
     normal_row = 0 if d.case == "wall" else 1
     if row == normal_row:
         name = "wall $x_w$" if d.case == "wall" else "roof $y_w$"
@@ -283,8 +284,8 @@ def plot_model1(
     Parameters
     ----------
     r : result
-        Model-1 result (see :mod:`smic.metrics`). Channels used: ``ee.x``, ``ee.y``, ``xd.0``,
-        ``xd.1``, ``q.x``, ``q.y``, ``q.theta1``, ``q.theta2``, ``f.contact``, ``u.x``,
+        Model-1 result (see :mod:`smic.metrics`). Channels used: ``ee.x``, ``ee.y``, ``xd.x_e``,
+        ``xd.y_e``, ``q.x``, ``q.y``, ``q.theta1``, ``q.theta2``, ``f.contact``, ``u.x``,
         ``u.theta1``, ``u.theta2``. Meta used: ``case``, ``F_d`` [N], ``k`` [N/m], ``y_st``
         [m], ``normal``, ``base_velocity`` [m/s], ``x_target`` [m]; optional ``K_w`` [N/m]
         (default 1000) and ``wall_position`` [m].
@@ -324,10 +325,10 @@ def plot_model1(
             _panel_ee(ax[0, 0], d, row)
             normal_row = 0 if d.case == "wall" else 1
             if row == normal_row:
-                _zoom_inset(ax[0, 0], d, [d[f"ee.{comp}"], d[f"xd.{row}"]], [_SIM, _DES],
+                _zoom_inset(ax[0, 0], d, [d[f"ee.{comp}"], d[_MODEL1_REF[row]]], [_SIM, _DES],
                             extra=d.surface())
             ax[0, 0].legend(loc="upper left")
-            _error_panel(ax[1, 0], d, d[f"ee.{comp}"] - d[f"xd.{row}"],
+            _error_panel(ax[1, 0], d, d[f"ee.{comp}"] - d[_MODEL1_REF[row]],
                          f"${comp}_e - {comp}_{{e,d}}$")
             ax[1, 0].legend(loc="best")
             _time_axis(ax[1, 0], d.t)

@@ -148,7 +148,7 @@ def _panel_joint(ax, d: _Data, j: int, full: bool = True) -> None:
 def _panel_heading(ax, d: _Data, full: bool = True) -> None:
     h = (d["q.psi_b"] + d["q.theta1"]) * _DEG
     ax.plot(d.t, h, **_SIM, label=r"$\psi_b + \theta_1$")
-    ax.plot(d.t, d["xd.0"] * _DEG, **_DES, label="desired")
+    ax.plot(d.t, d["xd.heading"] * _DEG, **_DES, label="desired")
     _mark_contact(ax, d.t_c, label=full)
     ax.set_ylabel("heading [deg]")
     ax.set_title(r"Arm heading $\psi_b + \theta_1$")
@@ -157,18 +157,18 @@ def _panel_heading(ax, d: _Data, full: bool = True) -> None:
 def _panel_pitch(ax, d: _Data, full: bool = True) -> None:
     p = (d["q.theta2"] + d["q.theta3"] + d["q.theta4"]) * _DEG
     ax.plot(d.t, p, **_SIM, label=r"$\theta_2 + \theta_3 + \theta_4$")
-    ax.plot(d.t, d["xd.1"] * _DEG, **_DES, label="desired")
+    ax.plot(d.t, d["xd.pitch"] * _DEG, **_DES, label="desired")
     _mark_contact(ax, d.t_c, label=full)
     ax.set_ylabel("pitch [deg]")
     ax.set_title(r"End-effector pitch $\theta_2 + \theta_3 + \theta_4$")
 
 
-_EE_ROW = {"x": 2, "y": 3, "z": 4}
+_EE_REF = {"x": "xd.x_e", "y": "xd.y_e", "z": "xd.z_e"}  # reference channel per axis
 
 
 def _panel_ee(ax, d: _Data, comp: str, full: bool = True) -> None:
     ax.plot(d.t, d[f"ee.{comp}"], **_SIM, label=f"${comp}_e$")
-    ax.plot(d.t, d[f"xd.{_EE_ROW[comp]}"], **_DES, label=f"${comp}_{{e,d}}$ (desired)")
+    ax.plot(d.t, d[_EE_REF[comp]], **_DES, label=f"${comp}_{{e,d}}$ (desired)")
     if comp == "y":
         ax.axhline(d.wall(), **_WALL, label=f"wall $y_w$ = {d.wall():.4f} m")
     _mark_contact(ax, d.t_c, label=full)
@@ -177,7 +177,7 @@ def _panel_ee(ax, d: _Data, comp: str, full: bool = True) -> None:
 
 
 def _panel_ee_error(ax, d: _Data, comp: str, full: bool = True) -> None:
-    e = (d[f"ee.{comp}"] - d[f"xd.{_EE_ROW[comp]}"]) * 1e3
+    e = (d[f"ee.{comp}"] - d[_EE_REF[comp]]) * 1e3
     ax.plot(d.t, e, **_SIM, label=f"${comp}_e - {comp}_{{e,d}}$")
     ax.axhline(0.0, **_DES, label="0 (desired)" if full else None)
     _mark_contact(ax, d.t_c, label=False)
@@ -234,7 +234,7 @@ def _path3d(fig, d: _Data, rect=111) -> Any:
 
     ax = fig.add_subplot(rect, projection="3d")
     x, y, z = d["ee.x"], d["ee.y"], d["ee.z"]
-    xd, yd, zd = d["xd.2"], d["xd.3"], d["xd.4"]
+    xd, yd, zd = d["xd.x_e"], d["xd.y_e"], d["xd.z_e"]
     ax.plot(x, y, z, **_SIM, label="$p_e$")
     ax.plot(xd, yd, zd, **_DES, label="desired $p_{e,d}$")
     # the wall: the plane y = y_w over the x-z extent of the path
@@ -272,7 +272,7 @@ def plot_model2(
     r : result
         Model-2 result (see :mod:`smic.metrics_model2`). Channels used: ``q.*`` (12),
         ``qd.theta_l``, ``qd.theta_r``, ``ee.x``, ``ee.y``, ``ee.z``, ``f.contact``,
-        ``xd.0``..``xd.4``, ``u.*`` (6). Meta used: ``F_d`` [N], ``wall_position`` [m]
+        ``xd.heading``, ``xd.pitch``, ``xd.x_e``, ``xd.y_e``, ``xd.z_e``, ``u.*`` (6). Meta used: ``F_d`` [N], ``wall_position`` [m]
         (else 4.5 - F_d/K_w), ``K_w`` [N/m]; ``r.config.plant`` for r_w and s_K if present.
     outdir : str or path
         Output folder (created if needed).
@@ -336,7 +336,7 @@ def plot_model2(
         for i, comp in enumerate("xyz"):
             _panel_ee(ax[i, 0], d, comp)
             if comp == "y":
-                _zoom_inset(ax[i, 0], d, [d["ee.y"], d["xd.3"]], [_SIM, _DES], extra=d.wall())
+                _zoom_inset(ax[i, 0], d, [d["ee.y"], d["xd.y_e"]], [_SIM, _DES], extra=d.wall())
             _legend(ax[i, 0], fontsize=7,
                     loc={"x": "upper left", "y": "center left", "z": "lower left"}[comp])
             _panel_ee_error(ax[i, 1], d, comp)

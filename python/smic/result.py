@@ -17,9 +17,11 @@ class SimResult:
     data : ndarray (nt, nchan)
         Recorded channels, one column per name in ``channels``.
     channels : tuple of str
-        Channel names: ``q.<coord>``, ``qd.<coord>``, ``zc.<i>``, ``is.<i>``, ``ee.x``, ``ee.y``,
-        ``f.contact``, ``u.<slow coord>``, ``s.<i>``, ``e.<i>``, ``xd.<i>``, ``energy``,
-        ``jac.sigma_min`` (smallest singular value of the task Jacobian on the primary rows).
+        Channel names: ``q.<coord>``, ``qd.<coord>``, ``zc.<task row>``, ``is.<task row>``, ``ee.x``,
+        ``ee.y``, ``f.contact``, ``u.<slow coord>``, ``s.<task row>``, ``e.<task row>``,
+        ``xd.<task row>``, ``energy``, ``jac.sigma_min`` (smallest singular value of the task
+        Jacobian on the primary rows), ``qs.<flexible coord>`` (quasi-static value);
+        ``Model.channel(role, name)`` gives the name of one.
     units : tuple of str
         Unit of each channel.
     success : bool

@@ -143,7 +143,7 @@ def mismatch(errors=(-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3), case="model1-wall") 
     """
     base = scenario(case)
     rows = []
-    row_pos = 1 if case == "model1-wall" else 0  # the task row not pushed by the contact
+    row_pos = get_model("model1").task_rows[1 if case == "model1-wall" else 0]  # the row not pushed by the contact
     for law in ("smic", "impedance"):
         for err in errors:
             over = {f"controller.model.{k}": base.plant[k] * (1 + err) for k in MISMATCH_PARAMS}
@@ -161,7 +161,7 @@ def mismatch(errors=(-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3), case="model1-wall") 
                 "law": law, "error": err, "success": True,
                 "force_error_final": float(abs(np.mean(F[late]) - Fd)),
                 "force_error_rms": float(np.sqrt(np.mean((F[after] - Fd) ** 2))) if after.any() else math.nan,
-                "tracking_error_max_mm": 1e3 * float(np.max(np.abs(r[f"e.{row_pos}"]))),
+                "tracking_error_max_mm": 1e3 * float(np.max(np.abs(r[get_model(r.config.model).channel("error", row_pos)]))),
             })
     worst = lambda law: max(r["force_error_final"] for r in rows  # noqa: E731
                             if r["law"] == law and r.get("success"))
@@ -359,7 +359,8 @@ def impedance_fit(case="model1-wall") -> dict:
     out, crit = {}, []
     for plant in ("rigid", "flexible"):
         r = simulate(scenario(case), {"sim.record_every": 1, "sim.plant": plant})
-        t, e = r.time, r[f"e.{row}"]
+        model = get_model(r.config.model)
+        t, e = r.time, r[model.channel("error", model.task_rows[row])]
         h = t[1] - t[0]
         ed = np.gradient(e, h, edge_order=2)
         edd = np.gradient(ed, h, edge_order=2)
@@ -373,7 +374,7 @@ def impedance_fit(case="model1-wall") -> dict:
         c = r.config.controller
         target = np.array([c.B_m[row][row], c.K_m[row][row], c.K_f[row][row]]) / c.M_m[row][row]
         rel = float(np.max(np.abs(coef - target) / np.abs(target)))
-        s_max = float(np.max(np.abs(r[f"s.{row}"][i:])))
+        s_max = float(np.max(np.abs(r[model.channel("sliding", model.task_rows[row])][i:])))
         out[plant] = {"fitted": coef.tolist(), "target": target.tolist(), "s_max": s_max,
                       "max_rel_error": rel}
         crit.append(_crit(f"E-1 {case} {plant}",

@@ -84,17 +84,17 @@ def metric_channels(model) -> dict[str, Any]:
     -------
     dict
         ``force`` (``"f.contact"``), ``vib`` (``"q.<first flexible coordinate>"`` or None),
-        ``pos``/``pos_ref`` (end-effector axes ``ee.<a>`` paired with the reference ``xd.<i>``
-        of the task row named ``<a>_e``; all task errors ``e.<i>`` against nothing if no row
-        matches), ``u`` (``u.<slow coordinate>``), ``s`` (``s.<i>``), ``n_axis`` (index of the
+        ``pos``/``pos_ref`` (end-effector axes ``ee.<a>`` paired with the reference ``xd.<row>``
+        of the task row named ``<a>_e``; all task errors ``e.<row>`` against nothing if no row
+        matches), ``u`` (``u.<slow coordinate>``), ``s`` (``s.<row>``), ``n_axis`` (index of the
         end-effector axis along the flexible coordinate, or None).
     """
     ch = model.channels
     pos, ref = [], []
-    for i, row in enumerate(model.task_rows):
+    for row in model.task_rows:
         if row.endswith("_e") and row[:-2] in model.ee_axes:
-            pos.append(f"ee.{row[:-2]}")
-            ref.append(f"xd.{i}")
+            pos.append(model.channel("end_effector", row[:-2]))
+            ref.append(model.channel("reference", row))
     out = {
         "force": "f.contact" if "f.contact" in ch else None,
         "vib": f"q.{model.flexible[0]}" if model.flexible else None,
