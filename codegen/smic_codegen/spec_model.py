@@ -15,75 +15,17 @@ the generated files are compared against golden copies in the model-description 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import casadi as ca
 
 from .description import Coordinate, ModelDescription
+from .errors import SpecError
+from .expressions import evaluate, parse_expression
+from .expressions import is_number as _is_num
 from .schema import Layout, Param
-from .spec import ModelSpec, SpecError, parse_expression, rpy_to_matrix
+from .spec import ModelSpec
+from .spec_parts import rpy_to_matrix
 from .tree import Body, Joint, Tree
-
-_CA_FUNCS = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "sqrt": ca.sqrt, "exp": ca.exp,
-             "abs": ca.fabs}
-_NUM_FUNCS = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "sqrt": math.sqrt,
-              "exp": math.exp, "abs": abs}
-
-
-def _is_num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def evaluate(value, env):
-    """Evaluate an expression (number or string) with names from ``env``.
-
-    Parameters
-    ----------
-    value : int, float or str
-        A validated expression (see :func:`smic_codegen.spec.parse_expression`).
-    env : mapping
-        Name -> SX or number; ``"ee.x"`` etc. for the end-effector components.
-
-    Returns
-    -------
-    SX or number
-        Numbers stay Python numbers (constants of the generated code).
-    """
-    if _is_num(value):
-        return value
-    node, _ = parse_expression(value, allow_ee=True)
-    return _ev(node, env)
-
-
-def _ev(node, env):
-    import ast
-
-    if isinstance(node, ast.Constant):
-        return node.value
-    if isinstance(node, ast.Name):
-        return env[node.id]
-    if isinstance(node, ast.Attribute):
-        return env["ee." + node.attr]
-    if isinstance(node, ast.UnaryOp):
-        v = _ev(node.operand, env)
-        return -v if isinstance(node.op, ast.USub) else v
-    if isinstance(node, ast.BinOp):
-        a, b = _ev(node.left, env), _ev(node.right, env)
-        op = type(node.op)
-        if op is ast.Add:
-            return a + b
-        if op is ast.Sub:
-            return a - b
-        if op is ast.Mult:
-            return a * b
-        if op is ast.Div:
-            return a / b
-        return a ** b
-    if isinstance(node, ast.Call):
-        x = _ev(node.args[0], env)
-        fn = _NUM_FUNCS if _is_num(x) else _CA_FUNCS
-        return fn[node.func.id](x)
-    raise SpecError(f"cannot evaluate {ast.unparse(node)!r}")  # pragma: no cover
 
 
 class SpecDescription(ModelDescription):

@@ -14,7 +14,7 @@ What is read
 * ``<link>`` with ``<inertial>``: ``<origin xyz rpy>``, ``<mass value>``, ``<inertia ixx ...
   izz>`` (about the COM, in the rotated inertial frame).  ``<visual>``/``<collision>``, materials,
   ``<transmission>``, ``<gazebo>`` and meshes are ignored.
-* Rejected with :class:`UrdfError` (a ``ValueError``, a ``SpecError`` when that exists):
+* Rejected with :class:`UrdfError` (a ``SpecError``, so a ``ValueError``):
   ``floating`` and ``planar`` joints (the base of a smic model is the description's flexible
   coordinates / ``[base]``), ``<mimic>``, several root links, kinematic loops, references to
   missing links, non-finite or malformed numbers, a zero axis, a negative mass and an inertia
@@ -50,16 +50,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-try:  # the spec module's error class, when it exists and is importable (no import cycle)
-    from .spec import SpecError as _ErrorBase
-except ImportError:  # pragma: no cover - depends on which modules exist
-    _ErrorBase = ValueError
+from .errors import SpecError
 
 __all__ = ["UrdfError", "link_frames", "load_urdf", "rpy_matrix"]
 
 
-class UrdfError(_ErrorBase):
-    """A URDF the importer cannot turn into a smic description (a ``ValueError``)."""
+class UrdfError(SpecError):
+    """A URDF the importer cannot turn into a smic description (a ``SpecError``, so a
+    ``ValueError``)."""
 
 
 _AXIS_NAMES = ("x", "y", "z")
