@@ -200,10 +200,10 @@ def test_hot_functions_do_not_compute_the_channel(name, monkeypatch):
     """The stage functions cl_rhs* are bit for bit the functions without jac.sigma_min (the
     channel is only in the *_aux twins, called at recorded samples)."""
     ca = pytest.importorskip("casadi")
-    from smic_codegen import function_set, registry
+    from smic_codegen import controller, function_set, registry
 
     real = {g.name: g.fn for g in function_set.build(registry.get(name)).functions}
-    monkeypatch.setattr(function_set, "sigma_min_primary", lambda J, w: ca.SX(0))
+    monkeypatch.setattr(controller, "sigma_min_primary", lambda J, w: ca.SX(0))
     without = {g.name: g.fn for g in function_set.build(registry.get(name)).functions}
     for fn in ("cl_rhs", "cl_rhs_rigid", "cl_rhs_nominal"):
         assert real[fn].serialize() == without[fn].serialize(), fn
