@@ -8,7 +8,7 @@ the velocity map of a differential-drive base.
 The expressions are built in exactly the form and order of the hand-written descriptions the
 built-ins had (``0.5 * k * d**2``, ``ca.diag(ca.vertcat(0, 0, I1))`` for a diagonal inertia,
 numeric vectors as constants, no rotation when none is given, ...), so the generated C of
-model 1 and model 2 is byte-identical to theirs (``tests/test_spec.py`` checks the model terms;
+model 1 and model 2 is byte-identical to theirs (``tests/codegen/test_spec_model.py`` checks the model terms;
 the generated files are compared against golden copies in the model-description work).
 """
 

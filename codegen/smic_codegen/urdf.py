@@ -37,7 +37,7 @@ Why ElementTree, not yourdfpy or Pinocchio at run time
 The subset a dynamics model needs is a few elements and attributes; the standard library parses
 it with no new run-time dependency (Pinocchio is a large compiled wheel, yourdfpy pulls trimesh
 and lxml for meshes smic never uses), and the import gives smic's own error messages naming the
-URDF element and attribute.  Pinocchio stays the test oracle (``tests/test_urdf.py``), which
+URDF element and attribute.  Pinocchio stays the test oracle (``tests/codegen/test_urdf.py``), which
 keeps the two implementations independent.
 """
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "codegen"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "codegen"))
 
 ca = pytest.importorskip("casadi")
 from smic_codegen import tree as T
@@ -28,7 +28,7 @@ from smic_codegen.urdf import (
     rpy_matrix,
 )
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 ARMS = ["planar3", "spatial4", "gantry"]
 GRAVITY = (0.0, 0.0, -9.81)  # Pinocchio's default
 MOUNT = {"origin": (0.03, -0.02, 0.15), "rpy": (0.2, -0.1, 0.4)}
