@@ -780,12 +780,16 @@ def generic_summary(r: Any, *, window: float = 1.0) -> dict[str, Any]:
     t = np.asarray(r.time, dtype=float)
     f = np.asarray(r["f.contact"], dtype=float)
     tail = _tail_mask(t, window)
-    e = [np.asarray(r[c], dtype=float) for c in r.channels if c.startswith("e.")]
     cfg = getattr(r, "config", None)
     from .models import get_model
 
-    flex = get_model(cfg.model).flexible if cfg is not None else ()
-    ys = [np.asarray(r[f"q.{n}"], dtype=float) for n in flex]
+    model = get_model(cfg.model) if cfg is not None else None
+    # without a config (a bare result) every e.* channel, and no flexible coordinates
+    e = ([np.asarray(r[model.channel("error", row)], dtype=float) for row in model.task_rows]
+         if model is not None else
+         [np.asarray(r[c], dtype=float) for c in r.channels if c.startswith("e.")])
+    ys = [np.asarray(r[model.channel("coordinate", n)], dtype=float)
+          for n in (model.flexible if model is not None else ())]
     per_row = [float(np.max(np.abs(x[tail]))) for x in e]
     return {
         "model": cfg.model if cfg is not None else None,

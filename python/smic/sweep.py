@@ -96,12 +96,12 @@ def metric_channels(model) -> dict[str, Any]:
             pos.append(model.channel("end_effector", row[:-2]))
             ref.append(model.channel("reference", row))
     out = {
-        "force": "f.contact" if "f.contact" in ch else None,
-        "vib": f"q.{model.flexible[0]}" if model.flexible else None,
+        "force": model.channel("contact_force"),
+        "vib": model.channel("coordinate", model.flexible[0]) if model.flexible else None,
         "pos": pos,
         "pos_ref": ref,
-        "u": [c for c in ch if c.startswith("u.")],
-        "s": [c for c in ch if c.startswith("s.")],
+        "u": [model.channel("input", c) for c in model.actuated],
+        "s": [model.channel("sliding", row) for row in model.task_rows],
         "n_axis": (model.ee_axes.index(model.flexible[0])
                    if model.flexible and model.flexible[0] in model.ee_axes else None),
     }
