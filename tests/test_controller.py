@@ -110,7 +110,7 @@ def test_v13_sliding_surface_invariance_on_rigid_plant(case):
 
 
 def test_v16_halving_dt_changes_metrics_less_than_1_percent():
-    from smic import metrics
+    from smic.paper import metrics_model1 as metrics
 
     for case in ("model1-wall", "model1-roof"):
         runs = [smic.simulate(smic.scenario(case), {"sim.dt": dt, "sim.record_every": 1})
@@ -191,7 +191,7 @@ def test_d2_end_effector_task_with_base_in_the_null_space():
     The force task still works, but the base cannot be held on 0.1 t as tightly as with the
     augmented square task (spec §2.5: the minimum-norm solution spreads motion over all DOFs).
     """
-    from smic import metrics
+    from smic.paper import metrics_model1 as metrics
 
     aug = smic.simulate(smic.scenario("model1-wall"))
     ee = smic.simulate(smic.scenario("model1-wall"), {"task.secondary": ["x_b"]})

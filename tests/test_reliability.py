@@ -385,14 +385,14 @@ def test_default_scenarios_do_not_warn(name, integrator):
     cfg = smic.scenario(name).replace({"sim.integrator": integrator})
     with warnings.catch_warnings():
         warnings.simplefilter("error", StabilityWarning)
-        assert stability.check_dt(cfg) == []
+        assert stability.check_dt(cfg, smic.prepare(cfg)) == []
 
 
 @pytest.mark.parametrize("name", smic.list_scenarios())
 def test_dt_of_20_ms_warns_naming_mode_frequency_and_safe_dt(name):
     cfg = smic.scenario(name).replace({"sim.dt": 0.02})
     with pytest.warns(StabilityWarning) as rec:
-        limits = stability.check_dt(cfg)
+        limits = stability.check_dt(cfg, smic.prepare(cfg))
     msg = str(rec[0].message)
     assert issubclass(StabilityWarning, UserWarning)
     assert msg.startswith("sim.dt = 0.02 s is ") and "rk4 stability limit" in msg
@@ -410,15 +410,15 @@ def test_simulate_warns_before_the_run(wall):
 
 def test_warning_threshold_is_the_stated_fraction_of_the_limit(wall):
     cfg = short(wall, 1.0)
-    lim = stability.stability_limits(cfg)[0]
+    lim = stability.stability_limits(cfg, smic.prepare(cfg))[0]
     assert lim.safe == stability.SAFETY_FRACTION * lim.limit
     below = cfg.replace({"sim.dt": 0.97 * lim.safe})
     above = cfg.replace({"sim.dt": 1.03 * lim.safe})
     with warnings.catch_warnings():
         warnings.simplefilter("error", StabilityWarning)
-        assert stability.check_dt(below) == []
+        assert stability.check_dt(below, smic.prepare(below)) == []
     with pytest.warns(StabilityWarning):
-        assert stability.check_dt(above)[0].mode.name == lim.mode.name
+        assert stability.check_dt(above, smic.prepare(above))[0].mode.name == lim.mode.name
 
 
 def _osc(w, zeta=0.0):

@@ -3,14 +3,16 @@
 Quick start::
 
     import smic
-    r = smic.simulate(smic.scenario("model1-wall"))
+    smic.list_scenarios()                      # the registered scenarios
+    r = smic.simulate(smic.scenario(smic.list_scenarios()[0]))
     r["f.contact"], r.success, r.message
 """
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 from .compile import CompileError, cache_dir, cache_entries, clear_cache, compile_model
-from .config import Config, load_config, to_toml
+from .config import Config, to_toml
+from .documents import load_config
 from .exceptions import ConfigError, SimulationError, SmicError
 from .models import Model, get_model, list_models
 from .result import SimResult

@@ -25,7 +25,7 @@ def _parse_value(text: str):
 
 
 def _load(target: str, gains: str | None):
-    from .config import load_config
+    from .documents import load_config
     from .exceptions import ConfigError
     from .scenarios import list_scenarios, scenario
 
@@ -41,7 +41,7 @@ def _load(target: str, gains: str | None):
 
 def cmd_list(args) -> int:
     from .models import get_model, list_models
-    from .scenarios import list_scenarios
+    from .scenarios import get_scenario, list_scenarios
 
     print("models:")
     for name in list_models():
@@ -54,32 +54,48 @@ def cmd_list(args) -> int:
         print(f"user models in the cache {cache_dir()} (load with smic.compile_model or a "
               f"config's model_file): {', '.join(cached)}")
     print("scenarios:")
-    for s in list_scenarios():
-        print(f"  {s}")
+    for name in list_scenarios():
+        sc = get_scenario(name)
+        print(f"  {name:26s} {sc.description} (gains: {', '.join(sc.gain_sets)})")
     return 0
 
 
+def _headline(model, metrics: dict) -> list[tuple[str, float, str]]:
+    """The summary rows ``smic run`` prints: contact, each task row, each flexible coordinate."""
+    from .analysis import metric_units
+
+    units = metric_units(model)
+    keys = ["t_contact", "F_final", "F_error", "F_peak", "F_settling_time"]
+    keys += [f"error_final.{r}" for r in model.task_rows]
+    keys += [f"deflection_peak.{c}" for c in model.flexible]
+    keys += ["control_variation"]
+    return [(k, metrics[k], units.get(k, "")) for k in keys if k in metrics]
+
+
 def cmd_run(args) -> int:
-    from . import metrics, plotting
+    from .analysis import analyze, metric_units
+    from .analysis.criteria import evaluate_on, format_table, hard_failures, to_jsonable
     from .config import to_toml
+    from .models import get_model
+    from .plotting import plot_run
+    from .plugins import load as load_plugin
     from .simulate import simulate
 
     cfg = _load(args.target, args.gains)
     overrides = {}
     for item in args.set or []:
         if "=" not in item:
-            raise SystemExit(f"--set {item!r}: expected PATH=VALUE, e.g. plant.k=5000")
+            raise SystemExit(f"--set {item!r}: expected PATH=VALUE, e.g. controller.k_s=[20, 20]")
         k, v = item.split("=", 1)
         overrides[k.strip()] = _parse_value(v.strip())
     if overrides:
         cfg = cfg.replace(overrides)
+    draw = load_plugin("figures", cfg.figures, "figures") if cfg.figures else plot_run
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     r = simulate(cfg, on_error="return")
     wall = time.perf_counter() - t0
-    from .models import get_model
-
     model = get_model(cfg.model)
     if model.builtin or "spec" not in model.manifest:
         (out / "config.toml").write_text(to_toml(cfg))
@@ -90,67 +106,33 @@ def cmd_run(args) -> int:
     report = {"scenario": cfg.name, "model": cfg.model, "success": r.success,
               "status": r.status, "message": r.message, "wall_time_s": wall,
               "meta": {k: v for k, v in r.meta.items()}}
-    table, rows, spec_ref = "", [], ""
-    if r.success and cfg.model == "model1":
-        crit = metrics.model1_metrics(r)
-        report["summary"] = s = metrics.summary(r)
-        report["criteria"] = metrics.to_jsonable(crit)
-        table, spec_ref = metrics.format_table(crit), "§2.7"
-        figs = plotting.plot_model1(r, out)
-        report["figures"] = [str(p.name) for p in figs]
-        rows = [("contact time t_c", s.get("t_contact"), "s"),
-                ("final contact force", s.get("F_final"), "N"),
-                ("final force error", s.get("F_error"), "N"),
-                ("force settling time T_F", s.get("F_settling_time"), "s"),
-                ("final position error", s.get("pos_error_final"), "m"),
-                ("peak base vibration |y - y_eq|", s.get("vibration_peak"), "m"),
-                ("base vibration settling time", s.get("vibration_settling_time"), "s")]
-    elif r.success and cfg.model == "model2":
-        from math import degrees
-
-        from . import metrics_model2, plotting_model2
-
-        crit = metrics_model2.model2_metrics(r)
-        report["summary"] = s = metrics_model2.model2_summary(r)
-        report["criteria"] = metrics.to_jsonable(crit)
-        table, spec_ref = metrics.format_table(crit), "§3.10"
-        figs = plotting_model2.plot_model2(r, out)
-        report["figures"] = [str(p.name) for p in figs]
-        rows = [("contact time t_c", s["t_contact"], "s"),
-                ("mean contact force, last 2 s", s["F_final"], "N"),
-                ("mean force error, last 2 s", s["F_error"], "N"),
-                ("peak contact force", s["F_peak"], "N"),
-                ("max |y_e - 4.5|, t >= t_c + 2 s", s["ee_y_error_late_max"], "m"),
-                ("max |x_e - x_e,d|, t >= t_c + 1 s", s["ee_x_error_late_max"], "m"),
-                ("max |z_e - z_e,d|, t >= t_c + 1 s", s["ee_z_error_late_max"], "m"),
-                ("max heading error, t >= 2.5 s", degrees(s["heading_error_max"]), "deg"),
-                ("max pitch error, t >= 2.5 s", degrees(s["pitch_error_max"]), "deg"),
-                ("max |roll phi_b|", degrees(s["base_roll_max"]), "deg"),
-                ("max |pitch theta_b|", degrees(s["base_pitch_max"]), "deg"),
-                ("max base speed before t_c", s["base_speed_max_before_contact"], "m/s"),
-                ("mean base speed after t_c + 1 s", s["base_speed_mean_after_contact"], "m/s")]
-    elif r.success:  # a user model: the generic summary and channel figures
-        report["summary"] = s = metrics.generic_summary(r)
-        figs = plotting.plot_generic(r, out)
-        report["figures"] = [str(p.name) for p in figs]
-        rows = [("contact time t_c", s.get("t_contact"), "s"),
-                ("mean contact force, last 1 s", s.get("F_final"), "N"),
-                ("desired contact force", s.get("F_d"), "N"),
-                ("peak contact force", s.get("F_peak"), "N"),
-                ("max |task error|, last 1 s", s.get("task_error_final_max"), "task units"),
-                ("max |flexible deflection - final|", s.get("flexible_peak"), "m or rad")]
+    crit = []
+    if r.success:
+        report["summary"] = s = analyze(r)
+        report["units"] = metric_units(model)
+        if cfg.criteria:
+            crit = evaluate_on(r, metrics=s)
+            report["criteria"] = to_jsonable(crit)
+        if not args.no_figures:
+            report["figures"] = [str(p.name) for p in draw(r, out)]
     (out / "summary.json").write_text(json.dumps(report, indent=2, default=_json_default) + "\n")
     print(f"smic run {cfg.name or args.target}: {r.message} ({wall:.2f} s wall)")
     if "summary" in report:
-        print("\nsummary")
-        for label, v, unit in rows:
+        print("\nsummary (smic.analyze; every metric is in summary.json)")
+        for label, v, unit in _headline(model, report["summary"]):
             print(f"  {label:34s} {_fmt(v)} {unit}")
-        if table:
-            print(f"\nacceptance criteria (spec {spec_ref})")
-            print(table)
+    if crit:
+        print("\nacceptance criteria (the config's [[criteria]])")
+        print(format_table(crit))
     print(f"\nwrote {out}/: config.toml, trajectory.csv, summary.json"
           + (f", {len(report.get('figures', []))} figures" if report.get("figures") else ""))
-    return 0 if r.success else 2
+    if not r.success:
+        return 2
+    if args.strict and hard_failures(crit):
+        print(f"smic run --strict: {len(hard_failures(crit))} HARD criteria not met: "
+              + ", ".join(c.id for c in hard_failures(crit)), file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_sweep(args) -> int:
@@ -249,7 +231,7 @@ def cmd_cache(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import run
+    from .paper.reproduce import run
 
     rep = run(args.out, quick=args.quick, animate=args.animate)
     hard_fail = [r for s in rep["sections"] for r in s["rows"] if r["hard"] and not r["passed"]]
@@ -272,10 +254,13 @@ def main(argv=None) -> int:
     pr = sub.add_parser("run", help="run a scenario or a TOML config; write figures and summary")
     pr.add_argument("target", help="scenario name (see `smic list`) or CONFIG.toml")
     pr.add_argument("--out", required=True, help="output directory")
-    pr.add_argument("--gains", choices=["default", "paper_strict"], default=None,
-                    help="gain set of spec §2.6 (scenario names only)")
+    pr.add_argument("--gains", default=None,
+                    help="one of the scenario's gain sets (scenario names only; see smic list)")
     pr.add_argument("--set", action="append", metavar="PATH=VALUE",
-                    help="override a config field, e.g. --set plant.k=5000 (repeatable)")
+                    help="override a config field, e.g. --set sim.dt=1e-4 (repeatable)")
+    pr.add_argument("--strict", action="store_true",
+                    help="exit 1 if a HARD criterion of the config is not met")
+    pr.add_argument("--no-figures", action="store_true", help="write no figures (faster)")
     pr.set_defaults(fn=cmd_run)
     ps = sub.add_parser("sweep", help="run a parameter sweep (SWEEP.toml: base config + "
                         "[sweep] table); write Parquet and plots")

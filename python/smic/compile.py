@@ -43,6 +43,7 @@ from typing import Any, Mapping
 
 from . import _core
 from .exceptions import ConfigError, SmicError
+from .models import Model, register_loaded
 
 log = logging.getLogger("smic.compile")
 
@@ -164,7 +165,7 @@ def build_key(spec) -> tuple[str, dict]:
 
 
 def _smic_version() -> str:
-    from . import __version__
+    from ._version import __version__
 
     return __version__
 
@@ -316,10 +317,6 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:
     }
 
 
-#: runtime models compiled or loaded in this process, by name (smic.get_model looks here first)
-_LOADED: dict[str, Any] = {}
-
-
 def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool = False,
                   jobs: int | None = None):
     """Generate, compile (or fetch from the cache) and load a user model.
@@ -350,8 +347,6 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
         No C compiler or CasADi, the compiler failed (the message has its output), or the
         library cannot be loaded.
     """
-    from .models import Model
-
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ConfigError(f"jobs = {jobs!r}: expected a whole number >= 1 of compiler "
                           "processes (or None: one per CPU, at most 4)")
@@ -403,9 +398,7 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
         core = _core.load_model_library(str(lib))
     except (RuntimeError, ValueError) as exc:
         raise CompileError(f"model {spec.name}: {exc}") from None
-    model = Model(core)
-    _LOADED[model.name] = model
-    return model
+    return register_loaded(Model(core))
 
 
 def is_cached(spec, cache: str | os.PathLike | None = None) -> bool:

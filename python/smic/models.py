@@ -40,10 +40,20 @@ def get_model(name: str) -> "Model":
     if not isinstance(name, str):
         raise ConfigError(f"model = {name!r}: expected a model name; registered models: "
                           f"{', '.join(_core.list_models())}")
-    from .compile import _LOADED
-
     m = _LOADED.get(name)  # a user model: the newest compile of that name
     return m if m is not None else _get_model(name)
+
+
+#: user models loaded into this process, by name (the newest load of a name wins);
+#: :func:`register_loaded` fills it, :func:`get_model` reads it first
+_LOADED: dict[str, "Model"] = {}
+
+
+def register_loaded(model: "Model") -> "Model":
+    """Make a model loaded at run time (``smic.compile_model``) what ``get_model(name)``
+    returns from now on in this process; models handed out before keep working."""
+    _LOADED[model.name] = model
+    return model
 
 
 @functools.lru_cache(maxsize=None)

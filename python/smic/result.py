@@ -54,7 +54,7 @@ class SimResult:
 
     @classmethod
     def from_core(cls, model, cfg, meta, out) -> "SimResult":
-        from . import __version__
+        from ._version import __version__
 
         ok = out["status"] == 0
         names = model.channels

@@ -292,9 +292,9 @@ def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
     Parameters
     ----------
     config : Config
-        E.g. ``smic.scenario("model1-wall")``.
+        E.g. ``smic.scenario(name)`` or ``smic.load_config(path)``.
     overrides : mapping, optional
-        Dotted-path overrides, e.g. ``{"plant.k": 5000.0, "sim.dt": 1e-4}``.
+        Dotted-path overrides, e.g. ``{"plant.<parameter>": 5000.0, "sim.dt": 1e-4}``.
     on_error : {"raise", "return"}
         On numerical failure raise :class:`SimulationError` (default; the partial result is in
         its ``.result``) or return the result with ``success = False``.

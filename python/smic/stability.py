@@ -38,6 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .models import get_model
+
 #: warn when dt exceeds this fraction of the stability limit of a mode
 SAFETY_FRACTION = 0.25
 #: spurious amplitude growth of a mode over the whole run that still counts as stable
@@ -204,20 +206,17 @@ def _initial_inputs(model, run):
     return x, args
 
 
-def modes(cfg, run=None) -> list[Mode]:
+def modes(cfg, run) -> list[Mode]:
     """The stiff modes of the run ``cfg`` at its initial state (see the module docstring).
 
     Parameters
     ----------
     cfg : Config
-    run : RunInputs, optional
-        ``smic.prepare(cfg)`` if already computed.
+    run : RunInputs
+        ``smic.prepare(cfg)``: the core inputs of the run (this module sits below
+        :mod:`smic.simulate` and never prepares a run itself).
     """
-    from .models import get_model
-    from .simulate import prepare
-
     model = get_model(cfg.model)
-    run = prepare(cfg) if run is None else run
     nq, nv, ny = model.nq, model.nv, model.ny
     q0, v0 = run.x0[:nq], run.x0[nq:]
     road0 = np.zeros(3 * ny)
@@ -277,7 +276,7 @@ def modes(cfg, run=None) -> list[Mode]:
     return out
 
 
-def stability_limits(cfg, run=None) -> list[Limit]:
+def stability_limits(cfg, run) -> list[Limit]:
     """Stability limit of every mode of :func:`modes` for ``cfg.sim.integrator``, smallest first."""
     integ, tf = cfg.sim.integrator, cfg.sim.t_final
     out = []
@@ -299,7 +298,7 @@ def _describe(mode: Mode) -> str:
             f"ratio {zeta:.3g}{where})")
 
 
-def check_dt(cfg, run=None, stacklevel=2) -> list[Limit]:
+def check_dt(cfg, run, stacklevel=2) -> list[Limit]:
     """Warn with :class:`StabilityWarning` if ``cfg.sim.dt`` exceeds the safe step of a mode.
 
     Returns the limits of the modes that make it warn (smallest first; empty when dt is safe).

@@ -27,7 +27,7 @@ import numpy as np
 from ._jsonutil import json_default as _json_default
 
 from . import _core
-from . import metrics as _m
+from .paper import metrics_model1 as _m  # replaced by smic.analysis (issue 12, in progress)
 from .config import Config, to_toml
 from .exceptions import ConfigError
 from .models import get_model
@@ -385,7 +385,7 @@ class _Builder:
         self._loads = pickle.loads
 
     def build(self, point) -> Config:
-        from .config import _set_path
+        from .config.paths import _set_path
 
         if not point:
             return self.base
@@ -737,7 +737,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
         import pandas as pd
     except ImportError as exc:  # pragma: no cover - optional dependency
         raise ImportError("smic.sweep needs pandas: pip install 'smic[sweep]'") from exc
-    from . import __version__
+    from ._version import __version__
     from .scenarios import scenario
 
     if isinstance(config, str):
@@ -934,7 +934,7 @@ def load_sweep(path) -> tuple[Config, dict]:
     """
     from ._toml import tomllib
 
-    from .config import config_from_document, load_config
+    from .documents import config_from_document, load_config
 
     try:
         with open(path, "rb") as fh:

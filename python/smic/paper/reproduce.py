@@ -1,7 +1,7 @@
 """``smic reproduce --out DIR``: the paper's results regenerated and checked against its claims.
 
 Runs model 1 case 1 and case 2 and model 2, writes their figures (the analogues of the paper's
-Figs. 3–22), runs the studies of :mod:`smic.studies`, writes their figures, and writes a report
+Figs. 3–22), runs the studies of :mod:`smic.paper.studies`, writes their figures, and writes a report
 (``report.md`` and ``report.json``) with one row per claim: the claim, the measured value, the
 tolerance, HARD/SOFT and pass/fail, plus the spec's list of what the paper leaves irreproducible.
 """
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._jsonutil import json_default as _json_default
+from .._jsonutil import json_default as _json_default
 
 #: spec §5: what the paper leaves out or states inconsistently (reported verbatim in the report)
 IRREPRODUCIBLE = [
@@ -172,10 +172,13 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
 
     ``quick`` shortens the scans (used by the tests); the full scans are the default.
     """
-    from . import __version__, metrics, plotting, studies
-    from .models import get_model
-    from .scenarios import scenario
-    from .simulate import simulate
+    from .._version import __version__
+    from ..models import get_model
+    from ..scenarios import scenario
+    from ..simulate import simulate
+    from . import metrics_model1 as metrics
+    from .. import plotting  # the paper's figure layouts move to smic.paper (in progress)
+    from . import studies
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -196,7 +199,8 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
     add("model 1, both cases", metrics.cross_case_metrics(results["model1-wall"],
                                                           results["model1-roof"]))
     try:
-        from . import metrics_model2, plotting_model2
+        from .. import plotting_model2
+        from . import metrics_model2
     except ImportError:  # pragma: no cover - model 2 results module not available
         metrics_model2 = plotting_model2 = None
     for name in ("model2-wall", "model2-wall-paper-literal"):

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from smic import studies
+from smic.paper import studies
 
 
 def _by_id(crits):
@@ -69,7 +69,7 @@ def test_sliding_surface_realises_the_target_impedance(case):
 
 
 def test_reproduce_quick_writes_report_and_figures(tmp_path):
-    from smic.reproduce import run
+    from smic.paper.reproduce import run
 
     rep = run(tmp_path, quick=True)
     md = (tmp_path / "report.md").read_text()

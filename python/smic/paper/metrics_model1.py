@@ -1,11 +1,13 @@
-"""Acceptance metrics for Model 1 (model spec §2.7).
+"""Acceptance metrics of the paper's model 1 (docs/method.md §2.7).
 
 This module turns one closed-loop simulation result into the acceptance criteria of the model
 spec, §2.7 (ids ``C1-*`` for the vertical-wall case, ``C2-*`` for the horizontal-roof case), a
 summary dictionary, a plain-text table and a JSON-ready list.
 
-It depends on NumPy only and imports nothing else from :mod:`smic`, so it can be used (and
-tested) without the compiled extension.
+The criteria themselves are data (``smic/paper/criteria/model1_wall.toml`` and
+``model1_roof.toml``, evaluated by :mod:`smic.analysis.criteria`); this module computes the
+named metrics they refer to (:func:`named_metrics`, namespace ``paper``).  It needs NumPy and
+the criteria evaluator only, so it can be used (and tested) without the compiled extension.
 
 The result object
 -----------------
@@ -65,20 +67,22 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+
+from ..analysis.criteria import Criterion, evaluate, format_table, make, to_jsonable
+from .criteria import load_criteria
 
 __all__ = [
     "Criterion",
     "contact_time",
     "force_settling_time",
     "vibration_settling_time",
+    "named_metrics",
     "model1_metrics",
     "cross_case_metrics",
     "summary",
-    "generic_summary",
     "format_table",
     "to_jsonable",
 ]
@@ -100,80 +104,6 @@ _TOL = 1e-9  # s, window end-point tolerance
 
 _WALL_NORMAL = (1.0, 0.0)
 _ROOF_NORMAL = (0.0, 1.0)
-
-
-@dataclass(frozen=True)
-class Criterion:
-    """One acceptance criterion, evaluated.
-
-    Attributes
-    ----------
-    id : str
-        Spec id, e.g. ``"C1-7a"``. Sub-parts of a row carry a letter; ``"s"`` marks the SOFT
-        part of a row whose main part is HARD (``"C1-3s"``).
-    statement : str
-        The paper's claim.
-    criterion : str
-        The check, in words.
-    measured : float
-        Measured value in ``unit``; NaN if it cannot be computed (e.g. no contact).
-    limit : float or tuple of float
-        A float is an upper bound (pass iff ``measured <= limit``); a tuple ``(lo, hi)`` is a
-        closed interval (pass iff ``lo <= measured <= hi``, ``hi`` may be ``inf``).
-    passed : bool
-        Whether the check holds. Always False for a NaN measurement.
-    hard : bool
-        True for HARD (gating) criteria, False for SOFT (reported) ones.
-    paper : str
-        The paper's value, as text.
-    unit : str
-        Unit of ``measured`` and ``limit``.
-    """
-
-    id: str
-    statement: str
-    criterion: str
-    measured: float
-    limit: float | tuple[float, float]
-    passed: bool
-    hard: bool
-    paper: str
-    unit: str
-
-
-# ----------------------------------------------------------------------------------------------
-# low-level helpers (all vectorised)
-
-
-def _check(measured: float, limit: float | tuple[float, float]) -> bool:
-    """Return whether ``measured`` satisfies ``limit`` (NaN never does)."""
-    m = float(measured)
-    if math.isnan(m):
-        return False
-    if isinstance(limit, tuple):
-        lo, hi = limit
-        return bool(lo <= m <= hi)
-    return bool(m <= limit)
-
-
-def _crit(
-    id: str,
-    statement: str,
-    criterion: str,
-    measured: float,
-    limit: float | tuple[float, float],
-    hard: bool,
-    paper: str,
-    unit: str,
-) -> Criterion:
-    measured = float(measured)
-    if isinstance(limit, tuple):
-        limit = (float(limit[0]), float(limit[1]))
-    else:
-        limit = float(limit)
-    return Criterion(
-        id, statement, criterion, measured, limit, _check(measured, limit), hard, paper, unit
-    )
 
 
 def _masked_max(a: np.ndarray, mask: np.ndarray) -> float:
@@ -452,87 +382,56 @@ def _core(s: _Signals) -> dict[str, float]:
 
 
 # ----------------------------------------------------------------------------------------------
-# criteria
+# the named metrics of the criteria files
 
 
-def _wall_criteria(s: _Signals, c: Mapping[str, float]) -> list[Criterion]:
+def named_metrics(r: Any, *, case: str | None = None) -> dict[str, float]:
+    """Every quantity the §2.7 criteria measure, in SI units (namespace ``paper``).
+
+    Parameters
+    ----------
+    r : result
+        Simulation result (see module docstring).
+    case : {"wall", "roof"}, optional
+        Overrides ``r.meta["case"]``.
+
+    Returns
+    -------
+    dict
+        The scalars of the metric definitions above (``t_c``, ``F_bar``, ``T_F``, ``lost``,
+        ``vib_peak``, ``vib_late``, ...), the measured expressions of the criteria
+        (``F_bar_error`` = |F_bar - F_d|, ``x_target_error``, ``Fx_error``, ``y_shift_error``,
+        ...) and the values their texts quote (``F_d``, ``x_target``, ``lead_expected``, ...).
+    """
+    s = _Signals(r, case)
+    c = _core(s)
     F_d = s.F_d
+    contact = not math.isnan(c["t_c"])
     lead_expected = _gain_entry(s.meta, "K_f", 0, _DEFAULT_K_F) * F_d / _gain_entry(
-        s.meta, "K_m", 0, _DEFAULT_K_M
-    )
-    mm = 1e3
-    lead_mm = lead_expected * mm
-    return [
-        _crit("C1-1", 'contact "about 4 s"', "t_c in [3.95, 4.25] s",
-              c["t_c"], (3.95, 4.25), True, "about 4 s", "s"),
-        _crit("C1-2", f"contact force settles at F_d = {F_d:g} N",
-              "|F_bar - F_d| <= 0.02 N (F_bar = mean F_n over the last 1 s)",
-              abs(c["F_bar"] - F_d), 0.02, True, f"{F_d:g} N", "N"),
-        _crit("C1-3", 'force transient damped "4.1-4.4 s"', "T_F <= 0.5 s",
-              c["T_F"], 0.5, True, "4.1-4.4 s (~0.3 s)", "s"),
-        _crit("C1-3s", 'force transient damped "4.1-4.4 s"', "SOFT target T_F <= 0.35 s",
-              c["T_F"], 0.35, False, "4.1-4.4 s (~0.3 s)", "s"),
-        _crit("C1-4a", "stable contact",
-              "F_n > 0 for all t > t_c + 0.05 s (measured: contact-loss time, must be 0)",
-              c["lost"], 0.0, True, "stable", "s"),
-        _crit("C1-4b", "stable contact", f"max F_n <= 2 F_d = {2 * F_d:g} N",
-              c["F_peak"] if not math.isnan(c["t_c"]) else math.nan, 2.0 * F_d, True,
-              "stable", "N"),
-        _crit("C1-5", f"x_d = {s.x_target:g} m reached",
-              f"|x_e(T) - {s.x_target:g}| <= 0.1 mm",
-              abs(c["x_e_T"] - s.x_target) * mm, 0.1, True, f"{s.x_target:g} m", "mm"),
-        _crit("C1-6", "vertical ee position unchanged", "max_t |y_e - y_e,d| <= 0.5 mm",
-              c["ey_max"] * mm, 0.5, True, "unchanged", "mm"),
-        _crit("C1-7a", "base vibration max 1.5 mm", "max_{t>=t_c} |y - y_eq| <= 1.5 mm",
-              c["vib_peak"] * mm, 1.5, True, "1.5 mm", "mm"),
-        _crit("C1-7b", 'base vibration damped in "about 0.5 s"',
-              "max_{t>=t_c+0.5 s} |y - y_eq| <= 0.15 mm",
-              c["vib_late"] * mm, 0.15, True, "~0.5 s", "mm"),
-        _crit("C1-8", 'base force "fixed on 2.5 N", equal and opposite to contact force',
-              "|mean F_x over the last 1 s - F_d| <= 0.1 N",
-              abs(c["Fx_bar"] - F_d), 0.1, True, "2.5 N", "N"),
-        _crit("C1-9", "x motion unaffected by contact", "max_t |x_b - v_b t| <= 1 mm",
-              c["base_err_max"] * mm, 1.0, True, "unaffected", "mm"),
-        _crit("C1-10", "(physics) pre-contact lead",
-              f"mean(x_e - x_e,d) over t in [2, 3.5] s = K_f F_d/K_m = {lead_mm:.3f} mm"
-              " +- 0.1 mm",
-              c["lead"] * mm, (lead_mm - 0.1, lead_mm + 0.1), True, "-", "mm"),
-    ]
-
-
-def _roof_criteria(s: _Signals, c: Mapping[str, float]) -> list[Criterion]:
-    F_d = s.F_d
-    mm = 1e3
-    shift = F_d * s.normal[1] / s.k  # expected -(y(T) - y_st)
-    return [
-        _crit("C2-1", "contact with the roof", "t_c in [3.95, 4.20] s",
-              c["t_c"], (3.95, 4.20), True, "about 4 s", "s"),
-        _crit("C2-2", f"F -> F_d = {F_d:g} N",
-              "|F_bar - F_d| <= 0.02 N (F_bar = mean F_n over the last 1 s)",
-              abs(c["F_bar"] - F_d), 0.02, True, f"{F_d:g} N", "N"),
-        _crit("C2-3", 'damping "a little longer" than case 1', "T_F <= 0.6 s",
-              c["T_F"], 0.6, True, "longer than case 1", "s"),
-        _crit("C2-4", "(physics) quasi-static base shift",
-              f"|(y(T) - y_st) + F_d/k| <= 0.02 mm (expected {-shift * mm:.4f} mm)",
-              abs(c["y_shift_T"] + shift) * mm, 0.02, True, "-", "mm"),
-        _crit("C2-5a", '"smaller vibration amplitude than case 1"',
-              "SOFT: max_{t>=t_c} |y - y_eq| <= 1.5 mm (case 1 paper value)",
-              c["vib_peak"] * mm, 1.5, False, "< 1.5 mm", "mm"),
-        _crit("C2-5b", '"smaller vibration amplitude than case 1"',
-              "SOFT: total excursion max_t |y - y_st| <= 1.5 mm",
-              c["y_excursion"] * mm if not math.isnan(c["t_c"]) else math.nan, 1.5, False,
-              "< 1.5 mm", "mm"),
-        _crit("C2-6a", "x motion unaffected", "max_t |x_e - x_e,d| <= 0.5 mm",
-              c["ex_max"] * mm, 0.5, True, "unaffected", "mm"),
-        _crit("C2-6b", "x motion unaffected", "max_t |x_b - v_b t| <= 1 mm",
-              c["base_err_max"] * mm, 1.0, True, "unaffected", "mm"),
-        _crit("C2-7", "(physics) frictionless roof", "|mean F_x over the last 1 s| <= 0.05 N",
-              abs(c["Fx_bar"]), 0.05, True, "-", "N"),
-    ]
+        s.meta, "K_m", 0, _DEFAULT_K_M)
+    shift = F_d * s.normal[1] / s.k  # expected -(y(T) - y_st) on the roof
+    out = dict(c)
+    out.update({
+        "case": s.case,
+        "F_d": F_d,
+        "two_F_d": 2.0 * F_d,
+        "x_target": s.x_target,
+        "F_bar_error": abs(c["F_bar"] - F_d),
+        "F_peak_in_contact": c["F_peak"] if contact else math.nan,
+        "x_target_error": abs(c["x_e_T"] - s.x_target),
+        "Fx_error": abs(c["Fx_bar"] - F_d),
+        "Fx_abs": abs(c["Fx_bar"]),
+        "lead_expected": lead_expected,
+        "lead_expected_mm": lead_expected * 1e3,
+        "y_shift_error": abs(c["y_shift_T"] + shift),
+        "y_shift_expected_mm": -shift * 1e3,
+        "y_excursion_in_contact": c["y_excursion"] if contact else math.nan,
+    })
+    return out
 
 
 def model1_metrics(r: Any, *, case: str | None = None) -> list[Criterion]:
-    """Evaluate the Model-1 acceptance criteria of spec §2.7 on one result.
+    """Evaluate the model-1 acceptance criteria of §2.7 on one result.
 
     Parameters
     ----------
@@ -545,9 +444,8 @@ def model1_metrics(r: Any, *, case: str | None = None) -> list[Criterion]:
     Returns
     -------
     list of Criterion
-        Wall: C1-1, C1-2, C1-3, C1-3s (SOFT), C1-4a, C1-4b, C1-5, C1-6, C1-7a, C1-7b, C1-8,
-        C1-9, C1-10. Roof: C2-1, C2-2, C2-3, C2-4, C2-5a/b (SOFT), C2-6a, C2-6b, C2-7.
-        The cross-case part of C2-3 is in :func:`cross_case_metrics`.
+        The rows of ``criteria/model1_wall.toml`` (C1-1 ... C1-10) or ``model1_roof.toml``
+        (C2-1 ... C2-7). The cross-case part of C2-3 is in :func:`cross_case_metrics`.
 
     Raises
     ------
@@ -561,9 +459,8 @@ def model1_metrics(r: Any, *, case: str | None = None) -> list[Criterion]:
     Without contact (t_c = NaN) nothing raises: the contact-dependent criteria get NaN and
     fail.
     """
-    s = _Signals(r, case)
-    c = _core(s)
-    return _wall_criteria(s, c) if s.case == "wall" else _roof_criteria(s, c)
+    named = named_metrics(r, case=case)
+    return evaluate(load_criteria(f"model1_{named['case']}"), {}, {"paper": lambda: named})
 
 
 def cross_case_metrics(r_wall: Any, r_roof: Any) -> list[Criterion]:
@@ -583,13 +480,13 @@ def cross_case_metrics(r_wall: Any, r_roof: Any) -> list[Criterion]:
     sw, sr = _Signals(r_wall, "wall"), _Signals(r_roof, "roof")
     cw, cr = _core(sw), _core(sr)
     return [
-        _crit("C2-3x", 'damping "a little longer" than case 1',
-              "SOFT: T_F(case 2) - T_F(case 1) >= 0 s",
-              cr["T_F"] - cw["T_F"], (0.0, math.inf), False, "longer than case 1", "s"),
-        _crit("C2-5x", '"smaller vibration amplitude than case 1"',
-              "SOFT: peak |y - y_eq| (case 2) - peak (case 1) <= 0 mm",
-              (cr["vib_peak"] - cw["vib_peak"]) * 1e3, 0.0, False, "smaller than case 1",
-              "mm"),
+        make("C2-3x", 'damping "a little longer" than case 1',
+             "SOFT: T_F(case 2) - T_F(case 1) >= 0 s",
+             cr["T_F"] - cw["T_F"], (0.0, math.inf), False, "longer than case 1", "s"),
+        make("C2-5x", '"smaller vibration amplitude than case 1"',
+             "SOFT: peak |y - y_eq| (case 2) - peak (case 1) <= 0 mm",
+             (cr["vib_peak"] - cw["vib_peak"]) * 1e3, 0.0, False, "smaller than case 1",
+             "mm"),
     ]
 
 
@@ -658,143 +555,4 @@ def summary(r: Any, *, case: str | None = None) -> dict[str, Any]:
         "base_excursion_max": c["y_excursion"],
         "Fx_final": c["Fx_bar"],
         "pre_contact_lead": c["lead"],
-    }
-
-
-def _fmt_num(x: float) -> str:
-    if isinstance(x, float) and math.isnan(x):
-        return "nan"
-    if isinstance(x, float) and math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    ax = abs(x)
-    if ax != 0 and (ax < 1e-3 or ax >= 1e4):
-        return f"{x:.3e}"
-    return f"{x:.4f}"
-
-
-def _fmt_limit(c: Criterion) -> str:
-    if isinstance(c.limit, tuple):
-        return f"[{_fmt_num(c.limit[0])}, {_fmt_num(c.limit[1])}]"
-    return f"<= {_fmt_num(c.limit)}"
-
-
-def format_table(criteria: Sequence[Criterion]) -> str:
-    """Plain-text table of evaluated criteria.
-
-    Parameters
-    ----------
-    criteria : sequence of Criterion
-        As returned by :func:`model1_metrics` / :func:`cross_case_metrics`.
-
-    Returns
-    -------
-    str
-        One header line, a rule, one line per criterion (id, HARD/SOFT, measured, limit, unit,
-        paper value, PASS/FAIL, criterion text) and a closing count line
-        ``"P/N criteria met; F not met (H HARD)"``.
-    """
-    head = ("id", "kind", "measured", "limit", "unit", "paper", "result", "criterion")
-    rows = [
-        (
-            c.id,
-            "HARD" if c.hard else "SOFT",
-            _fmt_num(c.measured),
-            _fmt_limit(c),
-            c.unit,
-            c.paper,
-            "PASS" if c.passed else "FAIL",
-            c.criterion,
-        )
-        for c in criteria
-    ]
-    widths = [max([len(h)] + [len(row[i]) for row in rows]) for i, h in enumerate(head)]
-
-    def line(cells: Sequence[str]) -> str:
-        return "  ".join(cell.ljust(w) for cell, w in zip(cells, widths)).rstrip()
-
-    out = [line(head), line(["-" * w for w in widths])]
-    out += [line(row) for row in rows]
-    n_pass = sum(c.passed for c in criteria)
-    n_hard_fail = sum((not c.passed) and c.hard for c in criteria)
-    # worded so that it cannot be mistaken for a test runner's "N passed, N failed" line
-    out.append(
-        f"{n_pass}/{len(criteria)} criteria met; {len(criteria) - n_pass} not met"
-        f" ({n_hard_fail} HARD)"
-    )
-    return "\n".join(out)
-
-
-def _json_float(x: float) -> float | None:
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-def to_jsonable(criteria: Sequence[Criterion]) -> list[dict[str, Any]]:
-    """Criteria as a list of plain dicts that :func:`json.dumps` accepts (strict JSON).
-
-    Parameters
-    ----------
-    criteria : sequence of Criterion
-
-    Returns
-    -------
-    list of dict
-        One dict per criterion with the dataclass fields. ``limit`` is a float or a 2-list.
-        Non-finite floats (NaN, +-inf) become ``None``, so ``json.dumps(...,
-        allow_nan=False)`` works; ``passed`` still tells the verdict.
-    """
-    out = []
-    for c in criteria:
-        d = asdict(c)
-        d["measured"] = _json_float(c.measured)
-        if isinstance(c.limit, tuple):
-            d["limit"] = [_json_float(v) for v in c.limit]
-        else:
-            d["limit"] = _json_float(c.limit)
-        d["passed"] = bool(c.passed)
-        d["hard"] = bool(c.hard)
-        out.append(d)
-    json.dumps(out, allow_nan=False)  # guard: must serialise
-    return out
-
-
-def generic_summary(r: Any, *, window: float = 1.0) -> dict[str, Any]:
-    """Model-independent summary of a run (what ``smic run`` reports for a user model).
-
-    Parameters
-    ----------
-    r : SimResult
-        Any model's result (channels ``f.contact``, ``e.<i>``, ``q.<name>``).
-    window : float
-        Length of the final window [s] for the settled values.
-
-    Returns
-    -------
-    dict
-        ``t_contact`` [s] (NaN: no contact), ``F_final`` mean contact force in the window [N],
-        ``F_peak`` [N], ``F_d`` the norm of the desired task force [N],
-        ``task_error_final_max`` max |e_i| over the task rows in the window (task units),
-        ``task_error_final`` per row, ``flexible_peak`` max |y_i - y_i(T)| over the flexible
-        coordinates (m or rad).
-    """
-    t = np.asarray(r.time, dtype=float)
-    f = np.asarray(r["f.contact"], dtype=float)
-    tail = _tail_mask(t, window)
-    e = [np.asarray(r[c], dtype=float) for c in r.channels if c.startswith("e.")]
-    cfg = getattr(r, "config", None)
-    from .models import get_model
-
-    flex = get_model(cfg.model).flexible if cfg is not None else ()
-    ys = [np.asarray(r[f"q.{n}"], dtype=float) for n in flex]
-    per_row = [float(np.max(np.abs(x[tail]))) for x in e]
-    return {
-        "model": cfg.model if cfg is not None else None,
-        "t_end": float(t[-1]),
-        "t_contact": contact_time(t, f),
-        "F_final": _masked_mean(f, tail),
-        "F_peak": float(np.max(f)),
-        "F_d": float(np.linalg.norm(cfg.task.F_d)) if cfg is not None else math.nan,
-        "task_error_final": per_row,
-        "task_error_final_max": max(per_row) if per_row else math.nan,
-        "flexible_peak": max((float(np.max(np.abs(y - y[-1]))) for y in ys), default=math.nan),
     }

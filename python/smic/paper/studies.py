@@ -18,12 +18,12 @@ import math
 
 import numpy as np
 
-from .config import Config
-from .control import fast_gain_design
-from .metrics import Criterion
-from .models import get_model
-from .scenarios import scenario
-from .simulate import prepare, simulate
+from ..analysis.criteria import Criterion
+from ..config import Config
+from ..control import fast_gain_design
+from ..models import get_model
+from ..scenarios import scenario
+from ..simulate import prepare, simulate
 
 
 def _crit(id, statement, criterion, measured, limit, hard=True, paper="-", unit=""):
@@ -229,7 +229,7 @@ def linearize(cfg: Config, x_eq=None, h=1e-7):
     The references are frozen at t = 0 (use a hold configuration with constant references).
     Returns (A, x_eq).
     """
-    from . import _core  # noqa: F401  (the evaluation goes through the model API)
+    from .. import _core  # noqa: F401  (the evaluation goes through the model API)
 
     model = get_model(cfg.model)
     run = prepare(cfg)

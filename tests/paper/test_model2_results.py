@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 import smic
-from smic import metrics_model2 as m2
+from smic.paper import metrics_model2 as m2
 from smic import plotting_model2 as p2
 
 HARD_IDS = ("M2-1", "M2-2a", "M2-2b", "M2-2c", "M2-3", "M2-4a", "M2-4b", "M2-5a", "M2-5b",

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "python" / "smic"
 
 
@@ -42,7 +42,7 @@ def _load(name: str):
         return mod
 
 
-metrics = _load("metrics")
+metrics = importlib.import_module("smic.paper.metrics_model1")
 plotting = _load("plotting")
 
 # ----------------------------------------------------------------------------------------------

@@ -70,13 +70,16 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .metrics import Criterion, _ChannelCache, contact_time, format_table, to_jsonable
-from .metrics import _masked_max as _mmax
-from .metrics import _masked_mean as _mmean
-from .metrics import _masked_min as _mmin
+from ..analysis.criteria import Criterion, evaluate, format_table, to_jsonable
+from .criteria import load_criteria
+from .metrics_model1 import _ChannelCache, contact_time
+from .metrics_model1 import _masked_max as _mmax
+from .metrics_model1 import _masked_mean as _mmean
+from .metrics_model1 import _masked_min as _mmin
 
 __all__ = [
     "Criterion",
+    "named_metrics",
     "model2_metrics",
     "model2_summary",
     "base_speed",
@@ -99,23 +102,6 @@ _MM = 1e3
 _JUMP_WINDOW = (-0.1, 0.5)  # s relative to t_c (M2-8)
 _LATERAL_FD_LIMIT = 1e-4  # m/s, M2-9c: above the O(h^2) difference error, far below any slip
 _CONSTRAINT_TOL = 1e-9  # spec M2-9
-
-
-def _check(measured: float, limit: float | tuple[float, float]) -> bool:
-    m = float(measured)
-    if math.isnan(m):
-        return False
-    if isinstance(limit, tuple):
-        return bool(limit[0] <= m <= limit[1])
-    return bool(m <= limit)
-
-
-def _crit(id: str, statement: str, criterion: str, measured: float,
-          limit: float | tuple[float, float], hard: bool, paper: str, unit: str) -> Criterion:
-    measured = float(measured)
-    limit = (float(limit[0]), float(limit[1])) if isinstance(limit, tuple) else float(limit)
-    return Criterion(id, statement, criterion, measured, limit, _check(measured, limit), hard,
-                     paper, unit)
 
 
 def _after(t: np.ndarray, t0: float) -> np.ndarray:
@@ -355,89 +341,25 @@ def _core(s: _Signals, velocity_map=None) -> dict[str, Any]:
     }
 
 
-def _criteria(s: _Signals, c: dict[str, Any]) -> list[Criterion]:
-    F_d = s.F_d
-    j, jp = c["jumps"], c["jumps_pre"]
-    rep = (0.0, math.inf)  # reported only: passes whenever it could be computed
+def named_metrics(
+    r: Any, *, velocity_map: Callable[[np.ndarray], np.ndarray] | None = None
+) -> dict[str, Any]:
+    """Every quantity the §3.10 criteria measure, in SI units and rad (namespace ``paper``).
 
-    def pre_txt(key: str, scale: float, unit: str) -> str:
-        v = jp[key] * scale
-        return f"{v:.4g} {unit}" if math.isfinite(v) else "n/a"
-
-    return [
-        _crit("M2-1", "contact at 2.88 s", "t_c (first sample with F_n > 0) in [2.5, 3.1] s",
-              c["t_c"], (2.5, 3.1), True, "2.88 s", "s"),
-        _crit("M2-2a", f"F_dy = {F_d:g} N achieved",
-              f"|mean F_n over the last 2 s - {F_d:g}| <= 0.25 N",
-              abs(c["F_bar"] - F_d), 0.25, True, f"{F_d:g} N", "N"),
-        _crit("M2-2s", f"F_dy = {F_d:g} N achieved",
-              f"SOFT: |mean F_n over the last 2 s - {F_d:g}| <= 0.05 N",
-              abs(c["F_bar"] - F_d), 0.05, False, f"{F_d:g} N", "N"),
-        _crit("M2-2b", f"F_dy = {F_d:g} N achieved",
-              "time with F_n <= 0 for t >= t_c + 1 s = 0 s",
-              c["lost"], 0.0, True, "-", "s"),
-        _crit("M2-2c", f"F_dy = {F_d:g} N achieved", "peak F_n <= 7.5 N",
-              c["F_peak"], 7.5, True, "-", "N"),
-        _crit("M2-3", "y_e held at 4.5 m on the wall", "max |y_e - 4.5 m| for t >= t_c + 2 s"
-              " <= 1 mm", c["ey_late"] * _MM, 1.0, True, "4.5 m", "mm"),
-        _crit("M2-4a", "orientation held at 85 deg before contact",
-              "max |psi_b + theta1 - 85 deg| (wrapped) for t >= 2.5 s <= 0.5 deg",
-              c["head_err"] * _DEG, 0.5, True, "85 deg", "deg"),
-        _crit("M2-4b", "orientation held at 0 deg before contact",
-              "max |theta2 + theta3 + theta4| for t >= 2.5 s <= 0.5 deg",
-              c["pitch_err"] * _DEG, 0.5, True, "0 deg", "deg"),
-        _crit("M2-5a", "x_e follows the linear path",
-              "max |x_e - x_e,d| for t >= t_c + 1 s <= 5 mm",
-              c["ex_late"] * _MM, 5.0, True, "x_e0 + 0.1 t", "mm"),
-        _crit("M2-5b", "z_e follows the linear path",
-              "max |z_e - z_e,d| for t >= t_c + 1 s <= 5 mm",
-              c["ez_late"] * _MM, 5.0, True, "z_e0 - 0.25 t", "mm"),
-        _crit("M2-5c", "x_e follows the linear path", "max_t |x_e - x_e,d| <= 100 mm",
-              c["ex_max"] * _MM, 100.0, True, "x_e0 + 0.1 t", "mm"),
-        _crit("M2-5d", "z_e follows the linear path", "max_t |z_e - z_e,d| <= 100 mm",
-              c["ez_max"] * _MM, 100.0, True, "z_e0 - 0.25 t", "mm"),
-        _crit("M2-6a", 'pitch changes "small"; fast dynamics stable',
-              "max_t |theta_b| <= 3 deg", c["theta_b_max"] * _DEG, 3.0, True, "small", "deg"),
-        _crit("M2-6b", 'roll changes "small"; fast dynamics stable',
-              "max_t |phi_b| <= 3 deg", c["phi_b_max"] * _DEG, 3.0, True, "small", "deg"),
-        _crit("M2-6c", 'roll changes "small"',
-              "max |phi_b - phi_b(0)| for t >= t_c <= 1 deg",
-              c["phi_b_change"] * _DEG, 1.0, True, "small", "deg"),
-        _crit("M2-7a", "base speed about 1 m/s before contact",
-              "SOFT: max sqrt(x_b'^2 + y_b'^2) for t < t_c in [0.8, 2.0] m/s",
-              c["speed_max_pre"], (0.8, 2.0), False, "about 1 m/s", "m/s"),
-        _crit("M2-7b", "base speed about 0.2 m/s after contact",
-              "SOFT: mean sqrt(x_b'^2 + y_b'^2) over [t_c + 1 s, T] in [0.05, 0.3] m/s",
-              c["speed_mean_post"], (0.05, 0.3), False, "about 0.2 m/s", "m/s"),
-        _crit("M2-8a", "impact has no effect on base motion",
-              "SOFT, reported only: peak-to-peak base speed over [t_c - 0.1, t_c + 0.5] s "
-              f"(0.6 s before: {pre_txt('speed', 1.0, 'm/s')})",
-              j["speed"], rep, False, "no effect", "m/s"),
-        _crit("M2-8b", "impact has no effect on base vibration",
-              "SOFT, reported only: peak-to-peak z_b over [t_c - 0.1, t_c + 0.5] s "
-              f"(0.6 s before: {pre_txt('z_b', _MM, 'mm')})",
-              j["z_b"] * _MM, rep, False, "no effect", "mm"),
-        _crit("M2-8c", "impact has no effect on base vibration",
-              "SOFT, reported only: peak-to-peak theta_b over [t_c - 0.1, t_c + 0.5] s "
-              f"(0.6 s before: {pre_txt('theta_b', _DEG, 'deg')})",
-              j["theta_b"] * _DEG, rep, False, "no effect", "deg"),
-        _crit("M2-8d", "impact has no effect on base vibration",
-              "SOFT, reported only: peak-to-peak phi_b over [t_c - 0.1, t_c + 0.5] s "
-              f"(0.6 s before: {pre_txt('phi_b', _DEG, 'deg')})",
-              j["phi_b"] * _DEG, rep, False, "no effect", "deg"),
-        _crit("M2-9a", "(physics) holonomic yaw relation",
-              "max_t |c(t) - c(0)|, c = psi_b - r_w (theta_r - theta_l)/(2 b_w) from the "
-              "recorded q, <= 1e-9 rad", c["yaw_drift"], _CONSTRAINT_TOL, True,
-              "by construction", "rad"),
-        _crit("M2-9b", "(physics) no lateral slip",
-              "max_t |-sin(psi_b) x_b' + cos(psi_b) y_b'| with q' = S(q) v (generated S at "
-              "every recorded (q, v)) <= 1e-9 m/s", c["lat_map"], _CONSTRAINT_TOL, True,
-              "by construction", "m/s"),
-        _crit("M2-9c", "(physics) no lateral slip",
-              "SOFT: the same from central differences of the recorded x_b, y_b "
-              f"(O(h^2) difference error, h = {s.h:g} s) <= 1e-4 m/s", c["lat_fd"],
-              _LATERAL_FD_LIMIT, False, "by construction", "m/s"),
-    ]
+    The scalars of the metric definitions above (``t_c``, ``F_bar``, ``lost``, ``ey_late``,
+    ``head_err``, ...), the measured expressions of the criteria (``F_bar_error`` =
+    |F_bar - F_d|, ``jump_<signal>`` for M2-8) and the values their texts quote (``F_d``, ``h``,
+    ``pre_jump_<signal>`` in the reported units).
+    """
+    s = _Signals(r)
+    c = _core(s, velocity_map)
+    out = {k: v for k, v in c.items() if not isinstance(v, dict)}
+    out.update({"F_d": s.F_d, "h": s.h, "F_bar_error": abs(c["F_bar"] - s.F_d)})
+    for key, scale, unit in (("speed", 1.0, ""), ("z_b", _MM, "_mm"), ("theta_b", _DEG, "_deg"),
+                             ("phi_b", _DEG, "_deg")):
+        out[f"jump_{key}"] = c["jumps"][key]
+        out[f"pre_jump_{key}{unit}"] = c["jumps_pre"][key] * scale
+    return out
 
 
 def model2_metrics(
@@ -477,8 +399,8 @@ def model2_metrics(
     Without contact (t_c = NaN) nothing raises: every contact-dependent criterion is NaN and
     fails.
     """
-    s = _Signals(r)
-    return _criteria(s, _core(s, velocity_map))
+    named = named_metrics(r, velocity_map=velocity_map)
+    return evaluate(load_criteria("model2_wall"), {}, {"paper": lambda: named})
 
 
 def model2_summary(

@@ -1,8 +1,8 @@
-"""Validated, immutable simulation configurations.
+"""The sections of a config as frozen, validated dataclasses, and :class:`Config` itself.
 
 A :class:`Config` has the sections ``plant`` (physical parameters by the model's names),
 ``controller``, ``task``, ``environment`` and ``sim``.  Every field has a dotted path
-(``"plant.k"``, ``"controller.k_s"``, ``"task.reference.0.velocity"``, ``"sim.dt"``) that
+(``"plant.<parameter>"``, ``"controller.k_s"``, ``"task.reference.0.velocity"``, ``"sim.dt"``) that
 :meth:`Config.replace`, :func:`smic.simulate` overrides and sweeps use.  Every bad value raises
 :class:`~smic.ConfigError` naming the field, the value and what is allowed.
 """
@@ -10,158 +10,20 @@ A :class:`Config` has the sections ``plant`` (physical parameters by the model's
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
 
-from smic_codegen.spec import toml_string
-
-from .exceptions import ConfigError
-
-# --------------------------------------------------------------------------- value checkers
-
-
-def _suggest(key, options) -> str:
-    close = difflib.get_close_matches(str(key), [str(o) for o in options], n=1)
-    return f"; did you mean {close[0]!r}?" if close else ""
-
-
-def _show(v, n=60) -> str:
-    """repr of a value for a message, shortened (huge integers, long lists)."""
-    try:
-        text = repr(v)
-    except ValueError:  # int beyond sys.get_int_max_str_digits()
-        return f"<integer of about {v.bit_length() * 0.30103:.0f} digits>"
-    return text if len(text) <= n else text[:n] + "..."
-
-
-def _number(path, v, minimum=None, strict=False, maximum=None, unit=""):
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ConfigError(f"{path} = {v!r}: expected a number{' [' + unit + ']' if unit else ''}")
-    try:
-        v = float(v)
-    except OverflowError:  # an integer beyond float range (TOML integers have no limit)
-        raise ConfigError(f"{path} = {_show(v)}: must be a finite number") from None
-    if not math.isfinite(v):
-        raise ConfigError(f"{path} = {v}: must be a finite number")
-    if minimum is not None and (v <= minimum if strict else v < minimum):
-        raise ConfigError(f"{path} = {v}: must be {'>' if strict else '>='} {minimum}"
-                          f"{' ' + unit if unit else ''}")
-    if maximum is not None and v > maximum:
-        raise ConfigError(f"{path} = {v}: must be <= {maximum}{' ' + unit if unit else ''}")
-    return v
-
-
-def _integer(path, v, minimum=None, maximum=None):
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-        if isinstance(v, float) and v.is_integer():
-            v = int(v)
-        else:
-            raise ConfigError(f"{path} = {_show(v)}: expected an integer")
-    v = int(v)
-    if minimum is not None and v < minimum:
-        raise ConfigError(f"{path} = {_show(v)}: must be >= {minimum}")
-    if maximum is not None and v > maximum:
-        raise ConfigError(f"{path} = {_show(v)}: must be <= {maximum}")
-    return v
-
-
-def _choice(path, v, options):
-    if not isinstance(v, str) or v not in options:
-        raise ConfigError(f"{path} = {v!r}: must be one of {', '.join(map(repr, options))}"
-                          f"{_suggest(v, options)}")
-    return v
-
-
-def _bool(path, v):
-    if not isinstance(v, (bool, np.bool_)):
-        raise ConfigError(f"{path} = {v!r}: expected true or false")
-    return bool(v)
-
-
-def _array(path, v):
-    try:
-        raw = np.asarray(v)
-    except (TypeError, ValueError):  # ragged nesting
-        raise ConfigError(f"{path} = {v!r}: expected numbers") from None
-    if raw.dtype.kind not in "iuf":  # no strings, bools, complex numbers, None or tables
-        raise ConfigError(f"{path} = {v!r}: expected real numbers")
-    a = raw.astype(float)
-    if not np.all(np.isfinite(a)):
-        raise ConfigError(f"{path} = {v!r}: values must be finite")
-    return a
-
-
-def _vector(path, v, n, minimum=None, strict=False):
-    """Scalar (repeated) or length-n list -> tuple of n floats."""
-    a = _array(path, v)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        raise ConfigError(f"{path} = {v!r}: expected a number or a list of {n} numbers")
-    if minimum is not None:
-        bad = a <= minimum if strict else a < minimum
-        if np.any(bad):
-            raise ConfigError(f"{path} = {a.tolist()}: every entry must be "
-                              f"{'>' if strict else '>='} {minimum}")
-    return tuple(float(x) for x in a)
-
-
-def _matrix(path, v, n, kind=None, cols=None):
-    """Scalar (times I), length-n list (diagonal) or n x n nested list -> tuple of tuples.
-
-    kind: None, "spd" (symmetric positive definite), "psd" (symmetric positive semidefinite),
-    "invertible".
-    """
-    cols = n if cols is None else cols
-    a = _array(path, v)
-    if a.ndim == 0 and cols == n:
-        a = float(a) * np.eye(n)
-    elif a.ndim == 0:
-        a = np.full((n, cols), float(a))
-    elif a.ndim == 1 and a.shape == (n,) and cols == n:
-        a = np.diag(a)
-    if a.shape != (n, cols):
-        raise ConfigError(f"{path}: expected a number, a list of {n} (diagonal) or a "
-                          f"{n}x{cols} matrix, got shape {a.shape}")
-    if kind in ("spd", "psd"):
-        if not np.allclose(a, a.T, rtol=1e-12, atol=1e-12):
-            raise ConfigError(f"{path} = {a.tolist()}: must be symmetric")
-        lam = np.linalg.eigvalsh(a)
-        if kind == "spd" and lam.min() <= 0:
-            raise ConfigError(f"{path} = {a.tolist()}: must be positive definite "
-                              f"(smallest eigenvalue {lam.min():.3g})")
-        if kind == "psd" and lam.min() < -1e-12 * max(1.0, abs(lam.max())):
-            raise ConfigError(f"{path} = {a.tolist()}: must be positive semidefinite "
-                              f"(smallest eigenvalue {lam.min():.3g})")
-    if kind == "invertible" and abs(np.linalg.det(a)) < 1e-12:
-        raise ConfigError(f"{path} = {a.tolist()}: must be invertible")
-    return tuple(tuple(float(x) for x in row) for row in a)
-
-
-def _rows(path, v, what):
-    """A list of rows, each a list or a table (e.g. blends: [[t0, dv, T], ...])."""
-    if isinstance(v, (str, bytes, Mapping)) or not isinstance(v, (list, tuple, np.ndarray)):
-        raise ConfigError(f"{path} = {v!r}: expected a list of {what} rows")
-    for i, b in enumerate(v):
-        if isinstance(b, (str, bytes)) or not isinstance(b, (list, tuple, np.ndarray, Mapping)):
-            raise ConfigError(f"{path}.{i} = {b!r}: expected {what}")
-    return v
-
-
-def _check_keys(path, d, allowed):
-    if not isinstance(d, Mapping):
-        raise ConfigError(f"{path}: expected a table/dict, got {type(d).__name__}")
-    for k in d:
-        if k not in allowed:
-            raise ConfigError(f"{path}.{k}: unknown key{_suggest(k, allowed)}; "
-                              f"allowed: {', '.join(allowed)}")
-
+from ..exceptions import ConfigError
+from ..models import get_model
+from ..plugins import load as _load_plugin
+from .criteria import criteria_from_list
+from .paths import SECTIONS, TOP_LEVEL, _set_path
+from .values import (_array, _bool, _check_keys, _choice, _integer, _matrix, _number, _rows,
+                     _show, _suggest, _vector)
 
 # --------------------------------------------------------------------------- sections
 
@@ -541,9 +403,6 @@ class SimConfig:
         return cfg
 
 
-SECTIONS = ("plant", "controller", "task", "environment", "sim")
-
-
 @dataclass(frozen=True)
 class Config:
     """A complete, validated simulation configuration (immutable).
@@ -559,16 +418,18 @@ class Config:
     environment: EnvironmentConfig
     sim: SimConfig
     name: str = ""
+    #: declared acceptance criteria (``[[criteria]]``), evaluated on the run's metrics
+    criteria: tuple = ()
+    #: registered figure set ``smic run`` draws ("": the library's figures by role)
+    figures: str = ""
 
     # -- construction -----------------------------------------------------------------------
     @staticmethod
     def from_dict(d: Mapping) -> "Config":
         """Validate a nested dict (the TOML layout) into a Config."""
-        from .models import get_model
-
-        _check_keys("config", d, ["model", "name", *SECTIONS])
+        _check_keys("config", d, [*TOP_LEVEL, *SECTIONS])
         if "model" not in d:
-            raise ConfigError("config.model: missing (the model name, e.g. 'model1')")
+            raise ConfigError("config.model: missing (the name of a registered model, see smic.list_models(), or model_file = "robot.toml")")
         if not isinstance(d["model"], str):
             raise ConfigError(f"config.model = {d['model']!r}: expected a model name (a string)")
         if not isinstance(d.get("name", ""), str):
@@ -588,6 +449,8 @@ class Config:
                                                     len(model.ee_axes), model.contact_surfaces),
             sim=SimConfig.from_dict("sim", d.get("sim", {}), model),
             name=d.get("name", ""),
+            criteria=criteria_from_list("criteria", d.get("criteria", ())),
+            figures=_figure_set(d.get("figures", "")),
         )
         check_inertia(model, cfg.sim.q0, full, "plant")
         if cfg.controller.model:
@@ -610,6 +473,10 @@ class Config:
         out = {"model": self.model, "name": self.name}
         for s in SECTIONS:
             out[s] = conv(getattr(self, s))
+        if self.figures:
+            out["figures"] = self.figures
+        if self.criteria:
+            out["criteria"] = [c.to_dict() for c in self.criteria]
         return out
 
     def replace(self, overrides: Mapping[str, Any] | None = None, **kw) -> "Config":
@@ -617,11 +484,11 @@ class Config:
 
         Examples
         --------
-        >>> cfg.replace({"plant.k": 5000.0, "sim.dt": 1e-4})      # doctest: +SKIP
+        >>> cfg.replace({"sim.dt": 1e-4, "controller.beta": 400.0})      # doctest: +SKIP
         """
         if overrides is not None and not isinstance(overrides, Mapping):
             raise ConfigError(f"overrides = {overrides!r}: expected a mapping of dotted paths to "
-                              "values, e.g. {'plant.k': 5000.0}")
+                              "values, e.g. {'sim.dt': 1e-4}")
         items = dict(overrides or {})
         items.update(kw)
         if not items:
@@ -634,7 +501,7 @@ class Config:
     def get(self, path: str):
         """Value at a dotted path, e.g. ``cfg.get("controller.k_s")``."""
         if not isinstance(path, str):
-            raise ConfigError(f"{path!r}: expected a dotted path such as 'plant.k'")
+            raise ConfigError(f"{path!r}: expected a dotted path such as 'sim.dt'")
         cur: Any = self.to_dict()
         for part in path.split("."):
             if isinstance(cur, list):
@@ -646,6 +513,15 @@ class Config:
             else:
                 raise ConfigError(f"{path}: no such field")
         return cur
+
+
+def _figure_set(name) -> str:
+    """A registered figure set's name ("" = the library's figures by role)."""
+    if not isinstance(name, str):
+        raise ConfigError(f"figures = {name!r}: expected the name of a registered figure set")
+    if name:
+        _load_plugin("figures", name, "figures")
+    return name
 
 
 def check_inertia(model, q, params, field="plant") -> None:
@@ -664,153 +540,3 @@ def check_inertia(model, q, params, field="plant") -> None:
         raise ConfigError(f"{field}: the inertia matrix M(q0) is not positive definite (smallest "
                           f"eigenvalue {lam:.3g}) with {values}; masses and inertias must "
                           "describe physical bodies")
-
-
-def _set_path(d: dict, path: str, value) -> None:
-    if not isinstance(path, str) or not path:
-        raise ConfigError(f"{path!r}: expected a dotted path such as 'plant.k'")
-    parts = path.split(".")
-    if parts[0] not in ("model", "name", *SECTIONS):
-        raise ConfigError(f"{path}: unknown section {parts[0]!r}{_suggest(parts[0], SECTIONS)}; "
-                          f"sections: {', '.join(SECTIONS)}")
-    cur: Any = d
-    for i, part in enumerate(parts[:-1]):
-        if isinstance(cur, list):
-            if not part.isdigit() or int(part) >= len(cur):
-                raise ConfigError(f"{path}: {'.'.join(parts[:i])} has {len(cur)} rows; index "
-                                  f"{part!r} is invalid")
-            cur = cur[int(part)]
-        elif isinstance(cur, dict):
-            if part not in cur:
-                cur[part] = {}
-            cur = cur[part]
-        else:
-            raise ConfigError(f"{path}: {'.'.join(parts[:i])} = {cur!r} is a value, not a table")
-    last = parts[-1]
-    if isinstance(cur, list):
-        if not last.isdigit() or int(last) >= len(cur):
-            raise ConfigError(f"{path}: index {last!r} is invalid (length {len(cur)})")
-        cur[int(last)] = value
-    elif isinstance(cur, dict):
-        cur[last] = value  # unknown keys are reported by from_dict with a suggestion
-    else:
-        raise ConfigError(f"{path}: {'.'.join(parts[:-1])} = {cur!r} is a value, not a table")
-
-
-# --------------------------------------------------------------------------- TOML
-
-
-def load_config(path) -> Config:
-    """Load a TOML file.
-
-    The file may name a base scenario (``scenario = "model1-wall"``, optionally
-    ``gains = "paper_strict"``) and override any of its fields in the sections; without
-    ``scenario`` it must give ``model`` and is validated on the defaults.
-    """
-    from ._toml import tomllib
-
-    from .scenarios import scenario
-
-    try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, ValueError) as exc:
-        # ValueError: e.g. an integer literal longer than Python converts
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the config file ({exc.strerror or exc})") from None
-    return config_from_document(raw, path, base_dir=Path(path).parent)
-
-
-def config_from_document(raw: dict, where="config", base_dir=None) -> Config:
-    """A Config from a parsed TOML document: an optional base ``scenario`` (with ``gains``)
-    overridden by the document's sections, or a complete config with ``model``.
-
-    A document may also name a user model's description, ``model_file = "robot.toml"``
-    (relative to ``base_dir``, the document's folder): it is compiled (or fetched from the
-    cache) with :func:`smic.compile_model` and becomes the config's ``model``.
-
-    ``raw`` loses its ``scenario``, ``gains`` and ``model_file`` keys; ``where`` names the
-    source in errors.
-    """
-    from .scenarios import scenario
-
-    model_file = raw.pop("model_file", None)
-    if model_file is not None:
-        if not isinstance(model_file, str):
-            raise ConfigError(f"{where}: model_file = {model_file!r}: expected the path of a "
-                              "TOML model description (a string)")
-        from .compile import compile_model
-
-        mf = Path(model_file).expanduser()
-        if not mf.is_absolute() and base_dir is not None:
-            mf = Path(base_dir) / mf
-        if not mf.is_file():
-            raise ConfigError(f"{where}: model_file = {model_file!r}: no such file ({mf})")
-        name = compile_model(mf).name
-        if raw.get("model", name) != name:
-            raise ConfigError(f"{where}: model = {raw['model']!r} but model_file {model_file!r} "
-                              f"describes model {name!r}; give one of them")
-        raw["model"] = name
-
-    base_name = raw.pop("scenario", None)
-    gains = raw.pop("gains", None)
-    for key, v in (("scenario", base_name), ("gains", gains)):
-        if v is not None and not isinstance(v, str):
-            raise ConfigError(f"{where}: {key} = {v!r}: expected a name (a string)")
-    if base_name is None:
-        if gains is not None:
-            raise ConfigError(f"{where}: 'gains' needs a 'scenario' to apply to")
-        return Config.from_dict(raw)
-    base = scenario(base_name, **({"gains": gains} if gains else {})).to_dict()
-    _deep_merge("", base, raw)
-    return Config.from_dict(base)
-
-
-def _deep_merge(path, base: dict, over: Mapping) -> None:
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(base.get(k), Mapping):
-            _deep_merge(f"{path}{k}.", base[k], v)
-        else:
-            base[k] = v
-
-
-def to_toml(cfg: Config) -> str:
-    """Serialise a Config as TOML (``load_config`` reads it back to an equal Config)."""
-    d = cfg.to_dict()
-    lines = [f"model = {_toml_value(d['model'])}", f"name = {_toml_value(d['name'])}"]
-
-    def table(prefix, t):
-        scalars = {k: v for k, v in t.items() if not isinstance(v, Mapping)}
-        subs = {k: v for k, v in t.items() if isinstance(v, Mapping)}
-        lines.append("")
-        lines.append(f"[{prefix}]")
-        for k, v in scalars.items():
-            if isinstance(v, list) and v and all(isinstance(x, Mapping) for x in v):
-                lines.append(f"{k} = [")
-                for row in v:
-                    inner = ", ".join(f"{rk} = {_toml_value(rv)}" for rk, rv in row.items())
-                    lines.append(f"  {{ {inner} }},")
-                lines.append("]")
-            else:
-                lines.append(f"{k} = {_toml_value(v)}")
-        for k, v in subs.items():
-            table(f"{prefix}.{k}", v)
-
-    for s in SECTIONS:
-        table(s, d[s])
-    return "\n".join(lines) + "\n"
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(float(v)) if isinstance(v, float) else str(v)
-    if isinstance(v, str):
-        return toml_string(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, Mapping):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {v!r} to TOML")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from smic import metrics
+from smic.paper import metrics_model1 as metrics
 
 HARD_WALL = {"C1-1", "C1-2", "C1-3", "C1-4a", "C1-4b", "C1-5", "C1-6", "C1-7a", "C1-7b",
              "C1-8", "C1-9", "C1-10"}

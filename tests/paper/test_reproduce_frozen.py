@@ -1,0 +1,58 @@
+"""``smic reproduce`` gives the claim rows it gave before the library/paper split.
+
+``data/reproduce_frozen.json`` was written from ``report.json`` of ``smic reproduce`` at the commit
+before the split (64dd664): every row's id, limit, HARD/SOFT, verdict and measured value.  The
+criteria are data now (``smic/paper/tables/*.toml``); this test checks the data reproduces
+the code it replaced: the same ids in the same order, the same limits and kinds bit for bit, the
+same verdicts, and the same measured values (to 1e-9 relative: the runs are deterministic, the
+tolerance only absorbs a different summation order).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+FROZEN = json.loads((Path(__file__).parent / "data" / "reproduce_frozen.json").read_text())["rows"]
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    from smic.paper.reproduce import run
+
+    return run(tmp_path_factory.mktemp("reproduce"))
+
+
+def _rows(report):
+    return [row for sec in report["sections"] for row in sec["rows"]]
+
+
+def _same(a, b):
+    if a is None or b is None:
+        return a is b
+    return a == b or math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-15)
+
+
+def test_same_ids_in_the_same_order(report):
+    assert [r["id"] for r in _rows(report)] == [r["id"] for r in FROZEN]
+
+
+@pytest.mark.parametrize("i", range(len(FROZEN)), ids=[r["id"] for r in FROZEN])
+def test_same_row(report, i):
+    got, want = _rows(report)[i], FROZEN[i]
+    assert got["id"] == want["id"]
+    assert got["limit"] == want["limit"], (got["limit"], want["limit"])
+    assert got["hard"] == want["hard"]
+    assert got["passed"] == want["passed"]
+    assert _same(got["measured"], want["measured"]), (got["measured"], want["measured"])
+
+
+def test_a_changed_limit_is_caught():
+    """The comparison can fail: a table whose limit moved by one ulp is not the frozen one."""
+    row = dict(FROZEN[1])
+    moved = dict(row, limit=math.nextafter(row["limit"], 1.0))
+    assert moved["limit"] != row["limit"]
+    assert not _same(row["measured"] * 1.001, row["measured"])
