@@ -429,7 +429,8 @@ class Config:
         """Validate a nested dict (the TOML layout) into a Config."""
         _check_keys("config", d, [*TOP_LEVEL, *SECTIONS])
         if "model" not in d:
-            raise ConfigError("config.model: missing (the name of a registered model, see smic.list_models(), or model_file = "robot.toml")")
+            raise ConfigError("config.model: missing (the name of a registered model, see "
+                              "smic.list_models(), or model_file = 'robot.toml')")
         if not isinstance(d["model"], str):
             raise ConfigError(f"config.model = {d['model']!r}: expected a model name (a string)")
         if not isinstance(d.get("name", ""), str):

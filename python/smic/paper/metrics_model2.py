@@ -216,7 +216,7 @@ def _yaw_invariant(s: _Signals) -> np.ndarray:
 
 def _generated_velocity_map(plant: Mapping[str, float]) -> Callable[[np.ndarray], np.ndarray]:
     """S(q) of the compiled model 2 with the run's plant parameters (one packing, many calls)."""
-    from .models import get_model  # lazy: needs the compiled extension
+    from ..models import get_model  # lazy: needs the compiled extension
 
     m = get_model("model2")
     p = m.parameter_vector(dict(plant))
