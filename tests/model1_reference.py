@@ -1,4 +1,4 @@
-"""Independent reference implementations of Model 1 (spec §2.1–2.5).
+"""Independent reference implementations of Model 1 (docs/method.md §2.1–2.5).
 
 Model 1 is a 2-link planar arm whose joint 1 sits on a platform (point mass
 ``m_b``) that rides on a vehicle (mass ``m_v``).  The vehicle moves in x only;
@@ -9,7 +9,7 @@ This module exists so that the test suite can check the generated (CasADi /
 C++) dynamics by *independent* means.  It provides two evaluations that do not
 share any code with the package under test:
 
-* :func:`closed_form` -- the closed-form expressions printed in the spec
+* :func:`closed_form` -- the closed-form expressions printed in docs/method.md
   §2.3/§2.5, typed by hand (nothing is obtained by symbolic or automatic
   differentiation);
 * :func:`pinocchio_terms` -- a rigid-body-algorithm evaluation with
@@ -51,7 +51,7 @@ __all__ = [
     "static_equilibrium",
 ]
 
-#: Paper parameters of Model 1 (spec §2.2).  SI units: kg, m, kg·m², N/m,
+#: Paper parameters of Model 1 (docs/method.md §2.2).  SI units: kg, m, kg·m², N/m,
 #: N·s/m, m/s².
 PARAMS_DEFAULT = dict(
     m_v=5.0,
@@ -82,9 +82,9 @@ def _params(params):
 
 
 def closed_form(q, qd, params=None):
-    """Evaluate the hand-typed closed form of Model 1 (spec §2.3 and §2.5).
+    """Evaluate the hand-typed closed form of Model 1 (docs/method.md §2.3 and §2.5).
 
-    Every entry is typed directly from the formulas printed in the spec; no
+    Every entry is typed directly from the formulas printed in docs/method.md; no
     differentiation of any kind is used, so the result is independent of the
     CasADi code generation.
 
@@ -127,7 +127,7 @@ def closed_form(q, qd, params=None):
         ``"T"``, ``"V_gravity"``, ``"V_spring"`` : float
             The three energy terms separately [J].
         ``"J_task"`` : ndarray, shape (3, 3)
-            Augmented task Jacobian of spec §2.5 with rows ``[x_e, y_e, x_b]``
+            Augmented task Jacobian of docs/method.md §2.5 with rows ``[x_e, y_e, x_b]``
             and columns ``[x, theta1, theta2]``.
         ``"JdotQd"`` : ndarray, shape (3,)
             ``dJ_task/dt @ [xdot, theta1dot, theta2dot]`` [m/s²].
@@ -144,7 +144,7 @@ def closed_form(q, qd, params=None):
     l1 = 0.5 * L1
     l2 = 0.5 * L2
 
-    # Notation of spec §2.2.
+    # Notation of docs/method.md §2.2.
     m_t = m_b + m1 + m2
     s1, c1 = np.sin(th1), np.cos(th1)
     s12, c12 = np.sin(th1 + th2), np.cos(th1 + th2)
@@ -208,8 +208,8 @@ def closed_form(q, qd, params=None):
     H11 = float(H[0, 0])
     H12 = H[0, 1:].copy()
 
-    # ---- energy from body velocities (T of spec §2.3) -------------------
-    # Link COM velocities: time derivatives of p_c1, p_c2 of spec §2.3.
+    # ---- energy from body velocities (T of docs/method.md §2.3) -------------------
+    # Link COM velocities: time derivatives of p_c1, p_c2 of docs/method.md §2.3.
     v_c1 = np.array([xd - l1 * s1 * th1d, yd + l1 * c1 * th1d])
     v_c2 = np.array(
         [
@@ -228,7 +228,7 @@ def closed_form(q, qd, params=None):
     V_gravity = g * (m_t * y + m1 * l1 * s1 + m2 * (L1 * s1 + l2 * s12))
     V_spring = 0.5 * k * y**2
 
-    # ---- augmented task (spec §2.5), columns [x, th1, th2] ---------------
+    # ---- augmented task (docs/method.md §2.5), columns [x, th1, th2] ---------------
     J_task = np.array(
         [
             [1.0, -L1 * s1 - L2 * s12, -L2 * s12],
@@ -388,7 +388,7 @@ def pinocchio_terms(q, qd, params=None):
 
 
 def static_equilibrium(params=None, theta1=np.pi / 3, theta2=np.pi / 6):
-    """Return the static equilibrium configuration of spec §2.4.
+    """Return the static equilibrium configuration of docs/method.md §2.4.
 
     Parameters
     ----------

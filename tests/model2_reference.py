@@ -1,4 +1,4 @@
-"""Independent references for Model 2 (spec §3.1–§3.5), written from the spec text alone.
+"""Independent references for Model 2 (docs/method.md §3.1–§3.5), written from its text alone.
 
 Nothing here imports ``smic`` or ``smic_codegen``; the package under test is checked against
 
@@ -12,7 +12,7 @@ Nothing here imports ``smic`` or ``smic_codegen``; the package under test is che
 * hand-typed numpy formulas: the constraint rows ``A(q)`` and the velocity map ``S(q)`` of §3.3,
   ``S'(q, p) p``, the corner deflections and their rates.
 
-Coordinates, spec §3.3 order (12)::
+Coordinates, docs/method.md §3.3 order (12)::
 
     q = [z_b, theta_b, phi_b, x_b, y_b, psi_b, theta_l, theta_r, theta1, theta2, theta3, theta4]
 
@@ -33,8 +33,8 @@ __all__ = [
     "corner_deflections", "corner_rates", "pinocchio_terms",
 ]
 
-#: Spec §3.2 values (the paper's rounded inertias) and the assumptions [A-2.2], [A-2.3], [A-2.5].
-#: Keys are the spec's symbols; SI units.
+#: docs/method.md §3.2 values (the paper's rounded inertias), assumptions [A-2.2], [A-2.3], [A-2.5].
+#: Keys are the symbols of docs/method.md; SI units.
 PARAMS_DEFAULT = dict(
     m_b=20.0, a=1.0, b=0.5, I_bx=1.67, I_by=6.67, I_bz=8.3,
     m1=5.0, m2=5.0, m3=3.0, m4=2.0,
@@ -53,7 +53,7 @@ DYNAMIC_PARAMS = ("m_b", "a", "b", "I_bx", "I_by", "I_bz", "m1", "m2", "m3", "m4
 COORDINATES = ("z_b", "theta_b", "phi_b", "x_b", "y_b", "psi_b", "theta_l", "theta_r",
                "theta1", "theta2", "theta3", "theta4")
 
-#: (s_x, s_y) of the corners FL, FR, RL, RR (front = +x, left = +y), spec [A-2.5]
+#: (s_x, s_y) of the corners FL, FR, RL, RR (front = +x, left = +y), docs/method.md [A-2.5]
 CORNERS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
 
 #: Initial pose of §3.5 with no deflection (the §3.3 check-value configuration)
@@ -288,7 +288,7 @@ def corner_rates(y, yd, params=None) -> np.ndarray:
 
 #: Pinocchio's coordinate order is the order the joints are added:
 #: [x_b, y_b, psi_b, theta_l, theta_r, z_b, theta_b, phi_b, theta1..theta4];
-#: _PIN_TO_SPEC[i] is the spec index of Pinocchio coordinate i.
+#: _PIN_TO_SPEC[i] is the docs/method.md §3.3 index of Pinocchio coordinate i.
 _PIN_TO_SPEC = np.array([3, 4, 5, 6, 7, 0, 1, 2, 8, 9, 10, 11])
 
 
@@ -346,7 +346,7 @@ def _pinocchio_model(param_items):
 
 
 def pinocchio_terms(q, qd, params=None):
-    """Model 2's unconstrained dynamics terms from Pinocchio, in the spec's coordinate order.
+    """Model 2's unconstrained dynamics terms from Pinocchio, in the coordinate order of docs/method.md §3.3.
 
     Parameters
     ----------
@@ -376,5 +376,5 @@ def pinocchio_terms(q, qd, params=None):
     G = np.array(pin.computeGeneralizedGravity(model, data, qp), copy=True)
     pin.framesForwardKinematics(model, data, qp)
     pe = np.array(data.oMf[model.getFrameId("tool")].translation, copy=True)
-    inv = np.argsort(idx)  # spec index -> Pinocchio index
+    inv = np.argsort(idx)  # docs/method.md §3.3 index -> Pinocchio index
     return {"M": Mp[np.ix_(inv, inv)], "nle": nle[inv], "G": G[inv], "p_e": pe}

@@ -1,4 +1,4 @@
-"""Spec §2.7: every HARD criterion of model 1 with the default gains of §2.6."""
+"""docs/method.md §2.7: every HARD criterion of model 1 with the default gains of §2.6."""
 
 from __future__ import annotations
 

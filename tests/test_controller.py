@@ -1,4 +1,4 @@
-"""The SMIC law (spec §1.6–§1.10) checked by its identities: V-9, V-12, V-13, V-16, V-17."""
+"""The SMIC law (docs/method.md §1.6–§1.10) checked by its identities: V-9, V-12, V-13, V-16, V-17."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def test_v9_gain_formulas_match_target_impedance(rng):
         np.testing.assert_allclose(D1, Mi @ B_m, atol=1e-10)
         np.testing.assert_allclose(D0, Mi @ K_m, atol=1e-10)
         np.testing.assert_allclose(Df, Mi @ K_f, atol=1e-10)
-    # the spec's default numbers (§2.6): K1 = 95, K2 = 13.72 / 12.0, K3 = 0.02
+    # the default numbers of docs/method.md §2.6: K1 = 95, K2 = 13.72 / 12.0, K3 = 0.02
     c = smic.scenario("model1-wall").controller
     K1, K2, K3 = compensator_gains(*(np.array(getattr(c, k)) for k in
                                      ("M_m", "B_m", "K_m", "K_f", "F1", "F2", "A")))
@@ -34,7 +34,7 @@ def test_sliding_and_fast_gain_design_numbers(model1):
     assert (k, beta) == (pytest.approx(2.0), pytest.approx(400.0))
     q0 = model1.static_equilibrium([0, 0, np.radians(60), np.radians(30)])
     H11, H12 = model1.fast_matrices(q0)
-    # spec §1.9/§2.6: the design rule gives 28.7 for zeta_f* = 0.7 at k = 2000
+    # docs/method.md §1.9/§2.6: the design rule gives 28.7 for zeta_f* = 0.7 at k = 2000
     assert fast_gain_design(H11, H12, 2000.0, 100.0, 0.7) == pytest.approx(28.7, abs=0.05)
 
 
@@ -189,7 +189,7 @@ def test_d2_end_effector_task_with_base_in_the_null_space():
     """[D-2]: the paper's 2x3 end-effector task, x_b tracked in the null space.
 
     The force task still works, but the base cannot be held on 0.1 t as tightly as with the
-    augmented square task (spec §2.5: the minimum-norm solution spreads motion over all DOFs).
+    augmented square task (docs/method.md §2.5: the minimum-norm solution spreads motion over all DOFs).
     """
     from smic import metrics
 

@@ -1,7 +1,7 @@
-"""Model terms of the generated code checked by independent means (spec V-1..V-6, V-8, V-18).
+"""Model terms of the generated code checked by independent means (docs/method.md V-1..V-6, V-8, V-18).
 
-The references are the hand-typed closed form of spec §2.3 (``model1_reference.closed_form``)
-and Pinocchio's CRBA/RNEA on a model built from the spec text (``pinocchio_terms``).
+The references are the hand-typed closed form of docs/method.md §2.3 (``model1_reference.closed_form``)
+and Pinocchio's CRBA/RNEA on a model built from the text of docs/method.md (``pinocchio_terms``).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Properties every model must have, checked on every registered model — the built-ins and the
-user models compiled at run time by ``tests/conftest.py`` (spec V-1, V-2, V-4).
+user models compiled at run time by ``tests/conftest.py`` (docs/method.md V-1, V-2, V-4).
 
 Nothing here knows a model: states are drawn from the manifest's coordinate units, dampers are
 found by their units, the passive run uses the default config of the model.

@@ -1,8 +1,8 @@
 """Tests of the independent Model 1 reference (``tests/model1_reference.py``).
 
-These tests check the reference against the numbers printed in the spec
+These tests check the reference against the numbers printed in docs/method.md
 (§2.3 check values, §2.4 fast-mode numbers, §2.5 kinematics), against
-Pinocchio, and against structural properties V-1, V-2, V-6 and V-10 of spec
+Pinocchio, and against structural properties V-1, V-2, V-6 and V-10 of
 §4.  The reference is then used to test the generated code elsewhere.
 """
 
@@ -123,7 +123,7 @@ def test_C_is_christoffel_of_M(pset):
 
 @pytest.mark.parametrize("pset", sorted(PARAM_SETS))
 def test_kinetic_energy_equals_quadratic_form_of_M(pset):
-    """T from body velocities (spec §2.3) equals qd^T M qd / 2."""
+    """T from body velocities (docs/method.md §2.3) equals qd^T M qd / 2."""
     params = PARAM_SETS[pset]
     for q, qd in zip(*random_states(50, seed=3)):
         cf = ref.closed_form(q, qd, params)
@@ -168,7 +168,7 @@ def test_Jc_is_jacobian_of_pe(pset):
 
 
 def _task(q, params):
-    """Task coordinates [x_e, y_e, x_b] of spec §2.5, shape (3,)."""
+    """Task coordinates [x_e, y_e, x_b] of docs/method.md §2.5, shape (3,)."""
     pe = ref.closed_form(q, np.zeros(4), params)["pe"]
     return np.array([pe[0], pe[1], q[1]])
 
@@ -197,9 +197,9 @@ def test_task_jacobian_and_JdotQd(pset):
 
 
 def test_initial_end_effector_spec_2_5():
-    """x_e0 = 0.25 m, y_e0 = y_st + L1 sin 60° + L2 sin 90° (spec §2.5).
+    """x_e0 = 0.25 m, y_e0 = y_st + L1 sin 60° + L2 sin 90° (docs/method.md §2.5).
 
-    DISCREPANCY: the spec prints y_e0 = 0.910938 m, but its own formula gives
+    docs/method.md prints the formula's value (an earlier printing had 0.910938 m):
     -0.0220725 + 0.4330127 + 0.5 = 0.9109402 m (2.2e-6 m higher).  We test the
     formula's value.
     """

@@ -1,6 +1,6 @@
-"""Model 2's generated terms checked by independent means (spec §3.3–§3.6, V-1…V-8).
+"""Model 2's generated terms checked by independent means (docs/method.md §3.3–§3.6, V-1…V-8).
 
-The references (``model2_reference``) are written from the spec text alone: a textbook
+The references (``model2_reference``) are written from docs/method.md alone: a textbook
 Euler–Lagrange evaluation by automatic differentiation, the suspension potential, the hand-typed
 A(q), S(q) of §3.3, and Pinocchio's CRBA / RNEA on the tree of §3.1.  What is compared:
 
@@ -65,7 +65,7 @@ def _printed(value, printed, decimals):
     """True if ``value`` rounds to ``printed`` at ``decimals`` digits.
 
     A value exactly on a rounding boundary after one extra digit (double rounding, e.g.
-    -0.8486 -> -0.85 -> -0.9) is accepted as well: the spec's tables were printed that way.
+    -0.8486 -> -0.85 -> -0.9) is accepted as well: the tables of docs/method.md are printed that way.
     """
     half = 0.5 * 10.0 ** (-decimals) * (1 + 1e-9)
     if abs(value - printed) <= half:
@@ -119,7 +119,7 @@ def test_v1_mass_matrices_symmetric_positive_definite(m2, rng):
         for M in (m2.mass_matrix(q, P), m2.reduced_mass_matrix(q, P)):
             assert np.max(np.abs(M - M.T)) <= 1e-12 * np.max(np.abs(M))
             assert np.linalg.eigvalsh(M).min() > 0
-        # M~ really is S^T M S with the spec's S
+        # M~ really is S^T M S with the S of docs/method.md §3.3
         S = ref.velocity_map(q, P)
         np.testing.assert_allclose(m2.reduced_mass_matrix(q, P), S.T @ m2.mass_matrix(q, P) @ S,
                                    rtol=0, atol=1e-12 * np.max(np.abs(M)))
@@ -190,7 +190,7 @@ def test_energy_function_matches_reference(m2, lag, susp, rng):
 # --- §3.7 task Jacobian --------------------------------------------------------------------------
 
 def test_task_jacobian_and_jdot(m2, lag, rng):
-    """Task (34) with J w.r.t. nu (spec §3.7) and J' nu along q' = S v with y' = 0."""
+    """Task (34) with J w.r.t. nu (docs/method.md §3.7) and J' nu along q' = S v with y' = 0."""
     h = 1e-5
     for k in range(50):
         q = _random_q(rng, 0.05, 0.1)
@@ -310,7 +310,7 @@ def test_v6_static_equilibrium_matches_table(m2, lag, susp, s_K):
     res = (_f(m2, "spring", q, np.zeros(9), ROAD0, pv)[0][:, 0]
            + m2.gravity(q, P)[:3])
     assert np.max(np.abs(res)) <= 1e-10, res
-    # residual of the independent model: f_s (spec potential) + dV_g/dy (spec kinematics)
+    # residual of the independent model: f_s (potential of §3.2) + dV_g/dy (kinematics of §3.1)
     res_ref = np.array(susp["f_s"](q[:3], rpv)).ravel() + np.array(lag["G"](q, rpv)).ravel()[:3]
     assert np.max(np.abs(res_ref)) <= 1e-10, res_ref
     (zthph, d1, comp, d2, pe, d3) = TABLE_3_5[s_K]
@@ -320,7 +320,7 @@ def test_v6_static_equilibrium_matches_table(m2, lag, susp, s_K):
     for g, w, d in [*zip(got, zthph, [d1] * 3), *zip(comps, comp, [d2] * 4),
                     *zip(pe_got, pe, [d3] * 3)]:
         assert _printed(g, w, d), (s_K, g, w, d)
-    # and the tool point agrees with the spec kinematics
+    # and the tool point agrees with the kinematics of docs/method.md §3.1
     np.testing.assert_allclose(pe_got, np.array(lag["p_e"](q, rpv)).ravel(), atol=1e-13)
 
 

@@ -9,7 +9,7 @@
     criteria over their limits: each HARD criterion has a case where it, and only it, fails;
 (c) the figures are written as PNGs;
 (d) ``smic run model2-wall`` writes its outputs (subprocess, 4 s horizon);
-(e) the paper-literal scenario (s_K = 1) runs and its criteria are computed (spec §3.6: only
+(e) the paper-literal scenario (s_K = 1) runs and its criteria are computed (docs/method.md §3.6: only
     the model properties are asserted there).
 """
 
@@ -147,7 +147,7 @@ def make(*, t0=2.7501, tau=0.1, f_offset=0.0, f_spike=0.0, f_gap=None, no_contac
     z_b = z_b + z_step * (t >= t_c_exact)
     th_b = (th0 + th_amp * np.sin(2 * np.pi * t)) * DEG
     ph_b = (ph0 + ph_amp * np.sin(2 * np.pi * t)) * DEG
-    # references (spec §3.8) and task errors
+    # references (docs/method.md §3.8) and task errors
     xd0 = _quintic(t, 60 * DEG, 85 * DEG, 2.0)
     xd1 = np.zeros_like(t)
     xd2, xd3, xd4 = 3.0 + 0.1 * t, _quintic(t, 3.55, 4.5, 3.0), 4.0 - 0.25 * t
@@ -188,7 +188,7 @@ def make(*, t0=2.7501, tau=0.1, f_offset=0.0, f_spike=0.0, f_gap=None, no_contac
 
 
 def spec_velocity_map(q, r_w=R_W, b_w=B_W, slip=0.0):
-    """S(q) of spec §3.3 written out in NumPy (``slip`` tilts the base velocity sideways)."""
+    """S(q) of docs/method.md §3.3 written out in NumPy (``slip`` tilts the base velocity sideways)."""
     S = np.zeros((12, 9))
     S[0, 0] = S[1, 1] = S[2, 2] = 1.0
     psi = q[5] + slip
@@ -278,7 +278,7 @@ def test_synthetic_hard_failure_covers_every_hard_id():
 
 def test_lateral_velocity_from_velocity_map():
     r = make()
-    # the generated S(q) (default) and the spec's S written out agree: no lateral velocity
+    # the generated S(q) (default) and the S of docs/method.md §3.3 written out agree: no lateral velocity
     lat_gen, _ = m2.lateral_velocity(r)
     lat_spec, _ = m2.lateral_velocity(r, spec_velocity_map)
     assert np.max(np.abs(lat_gen)) < 1e-15 and np.max(np.abs(lat_spec)) < 1e-15
@@ -409,7 +409,7 @@ def test_cli_run_model2(tmp_path):
                         str(out), "--set", "sim.t_final=4.0"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert "acceptance criteria (spec §3.10)" in p.stdout
+    assert "acceptance criteria (docs/method.md §3.10)" in p.stdout
     assert "mean contact force, last 2 s" in p.stdout
     rep = json.loads((out / "summary.json").read_text())
     assert rep["model"] == "model2" and rep["success"]

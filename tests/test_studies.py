@@ -1,5 +1,5 @@
 """The studies of `smic reproduce` (issue 4): the claims the report makes, asserted with the
-spec's tolerances on short grids (the full scans run in the command)."""
+tolerances of docs/method.md on short grids (the full scans run in the command)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def test_v15_fast_law_damps_a_stiff_base_and_sfast_at_nominal_k():
     assert c["V-15 k=2e+05 on"].measured >= 0.6
     assert c["V-15 k=2e+05 off"].measured <= 0.1
     z = {(r["omega_s"], r["K_p"]): r["zeta"] for r in res["sfast"]}
-    # spec §1.9: at the paper's k and omega_s = 20 a positive K_p reduces the damping ...
+    # docs/method.md §1.9: at the paper's k and omega_s = 20 a positive K_p reduces the damping ...
     assert z[(20.0, 28.7)] < z[(20.0, 0.0)]
     # ... and only helps when the slow bandwidth is 4-5 rad/s
     assert z[(4.0, 28.7)] > z[(4.0, 0.0)]

@@ -1,4 +1,4 @@
-<!-- Model 1 of smic (spec §2.1-2.3) as a general-engine reference: PASSIVE mechanism only.
+<!-- Model 1 of smic (docs/method.md §2.1-2.3) as a general-engine reference: PASSIVE mechanism only.
 
      vehicle m_v (slide x) -> platform m_b (slide y, spring k from its free length, damper c)
      -> link 1 (hinge z at the platform point, COM at L1/2, I1 about the COM)

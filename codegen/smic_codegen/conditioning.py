@@ -1,6 +1,6 @@
 """Conditioning of the task Jacobian, symbolically: the smallest singular value on CasADi SX.
 
-The slow law's damped pseudo-inverse ``J^T (J J^T + k_m I)^-1`` (spec (24)) delivers, in the
+The slow law's damped pseudo-inverse ``J^T (J J^T + k_m I)^-1`` (docs/method.md (24)) delivers, in the
 worst direction, only the fraction ``r = s^2 / (s^2 + k_m)`` of the commanded task motion, with
 ``s = sigma_min(J)`` over the primary task rows.  :func:`sigma_min_primary` gives ``s`` for the
 recorded channel ``jac.sigma_min``; the core stops a run when ``r < sim.min_dls_ratio``.

@@ -122,7 +122,7 @@ def build(d: ModelDescription) -> FunctionSet:
 
     Dynamics are formulated in the state velocities ``v`` with ``q' = S(q) v`` (``S = I`` for
     holonomic models): ``M_v = S^T M S`` and ``nle_v = S^T RNEA(q, S v, S' v)`` (Lagrange–
-    d'Alembert projection, spec §3.3), so one controller and one closed loop serve both kinds.
+    d'Alembert projection, docs/method.md §3.3), so one controller and one closed loop serve both kinds.
     """
     S = _Sym(d)
     nq, nv, ny, ns, m, de = d.nq, d.nv, d.ny, d.nslow, d.m, d.dim_ee
@@ -176,14 +176,14 @@ def build(d: ModelDescription) -> FunctionSet:
     energy = tree.kinetic_energy(q, qdot_v) + tree.gravity_potential(q) + Vs_q
     f_E = ca.Function("energy", [q, v, S.road, p], [energy], ["q", "v", "road", "p"], ["E"])
 
-    # --- singular perturbation pieces (spec §1.2-§1.5), evaluated at a given q (= q_k) -----------
+    # --- singular perturbation pieces (docs/method.md §1.2-§1.5), evaluated at a given q (= q_k) -
     H11, H12 = fast_matrices(M_v, ny)
     f_fast = ca.Function("fast_matrices", [q, p], [H11, H12], ["q", "p"], ["H11", "H12"])
     mu, eps = compliance_and_scale(Ks_q)
     f_mu = ca.Function("compliance", [q, S.road, p], [mu, eps], ["q", "road", "p"], ["mu", "eps"])
 
     def slow_terms(qk, Thd, road, P_vec):
-        """M_v, Mhat, Chat Thetad + Ghat, nle_v at q_k with y' = u_r' (spec (8))."""
+        """M_v, Mhat, Chat Thetad + Ghat, nle_v at q_k with y' = u_r' (docs/method.md (8))."""
         urd, urdd = road[ny:2 * ny], road[2 * ny:]
         vk = ca.vertcat(urd, Thd)
         Mk = f_Mv(qk, P_vec)
@@ -213,7 +213,7 @@ def build(d: ModelDescription) -> FunctionSet:
     angle_mask = [1.0 if i in d.angle_rows else 0.0 for i in range(m)]
 
     def contact(qv, vv, P_vec):
-        """Unilateral, frictionless, compliant contact (spec §2.5)."""
+        """Unilateral, frictionless, compliant contact (docs/method.md §2.5)."""
         n, pw = S.E["normal"], S.E["position"]
         pe = f_pe(qv, P_vec)
         Jcv = f_Jcv(qv, P_vec)
@@ -225,7 +225,7 @@ def build(d: ModelDescription) -> FunctionSet:
         return pe, Fn, f_env, Qc
 
     def controller(qv, vv, Zc, Is, f_env, Qc, nominal: bool):
-        """SMIC law, one evaluation (spec §1.10).
+        """SMIC law, one evaluation (docs/method.md §1.10).
 
         ``nominal``: the controller's model is the plant's (pm = p) and y_k is the measured y, so
         CSE shares the dynamics terms of plant and controller (the fast path).
@@ -270,7 +270,7 @@ def build(d: ModelDescription) -> FunctionSet:
         vk = ca.vertcat(road[ny:2 * ny], Thd)
         jd = f_jdqd(qk, vk, Pm)
         # task rows may be demoted to the null space (w_secondary = 1), e.g. model 1's x_b row
-        # for the 2x3 end-effector task of spec §2.5 [D-2]; primary rows use the SMIC law
+        # for the 2x3 end-effector task of docs/method.md §2.5 [D-2]; primary rows use the SMIC law
         w_sec = ca.SX.zeros(m) if nominal else C["w_secondary"]
         w_pri = 1 - w_sec
         Jp = ca.mtimes(ca.diag(w_pri), Jk)
@@ -360,7 +360,7 @@ def build(d: ModelDescription) -> FunctionSet:
     ctl0 = controller(qx, vx, ca.SX.zeros(m), ca.SX.zeros(m), f_env0, Qc0, False)
     zc0 = -ca.solve(S.C["F2"], ctl0["ed"] + ca.mtimes(S.C["F1"], ctl0["e"]))
     fns.append(GenFunction("cl_init", _fn("cl_init", ins, [zc0], in_names, ["Zc0"]),
-                           "compensator initial state (spec §1.10)"))
+                           "compensator initial state (docs/method.md §1.10)"))
 
     terms = [
         (f_M, "inertia matrix M(q) of the unconstrained coordinates (CRBA)"),

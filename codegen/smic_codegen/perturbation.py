@@ -1,4 +1,4 @@
-"""Singular-perturbation split of the flexible-base dynamics (spec §1.2–§1.5).
+"""Singular-perturbation split of the flexible-base dynamics (docs/method.md §1.2–§1.5).
 
 Given the full model ``M(X) Xdd + C Xd + G + [f_s(y - u_r) + damper; 0] = [0; tau] + Q_c`` with
 ``X = [y; Theta]``, this module builds the pieces the controller and the analysis need:
@@ -38,7 +38,7 @@ def fast_matrices(M: ca.SX, ny: int):
 
 
 def sqrtm_spd(A: ca.SX, iterations: int = 8) -> ca.SX:
-    """Symmetric principal square root of a small SPD matrix (spec §1.2, erratum E-6).
+    """Symmetric principal square root of a small SPD matrix (docs/method.md §1.2, erratum E-6).
 
     Scalar: ``sqrt``.  Matrix: Newton's iteration ``X <- (X + X^-1 A)/2`` from
     ``X0 = sqrt(tr(A)/n) I``.  Every iterate is a polynomial in A, so it commutes with A and stays

@@ -146,7 +146,7 @@ def cmd_run(args) -> int:
         for label, v, unit in rows:
             print(f"  {label:34s} {_fmt(v)} {unit}")
         if table:
-            print(f"\nacceptance criteria (spec {spec_ref})")
+            print(f"\nacceptance criteria (docs/method.md {spec_ref})")
             print(table)
     print(f"\nwrote {out}/: config.toml, trajectory.csv, summary.json"
           + (f", {len(report.get('figures', []))} figures" if report.get("figures") else ""))
@@ -273,7 +273,7 @@ def main(argv=None) -> int:
     pr.add_argument("target", help="scenario name (see `smic list`) or CONFIG.toml")
     pr.add_argument("--out", required=True, help="output directory")
     pr.add_argument("--gains", choices=["default", "paper_strict"], default=None,
-                    help="gain set of spec §2.6 (scenario names only)")
+                    help="gain set of docs/method.md §2.6 (scenario names only)")
     pr.add_argument("--set", action="append", metavar="PATH=VALUE",
                     help="override a config field, e.g. --set plant.k=5000 (repeatable)")
     pr.set_defaults(fn=cmd_run)

@@ -359,7 +359,7 @@ class EnvironmentConfig:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Sliding mode impedance controller (spec §1.6–§1.10) and its baselines.
+    """Sliding mode impedance controller (docs/method.md §1.6–§1.10) and its baselines.
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""Controller design formulas of the spec (§1.6, §1.7, §1.9), used to pack the controller.
+"""Controller design formulas of docs/method.md (§1.6, §1.7, §1.9), used to pack the controller.
 
 These are the only places where the compensator gains (18), the sliding gains and the fast-law
 design rule are computed; the generated closed loop receives their results.

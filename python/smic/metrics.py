@@ -1,7 +1,7 @@
-"""Acceptance metrics for Model 1 (model spec §2.7).
+"""Acceptance metrics for Model 1 (docs/method.md §2.7).
 
-This module turns one closed-loop simulation result into the acceptance criteria of the model
-spec, §2.7 (ids ``C1-*`` for the vertical-wall case, ``C2-*`` for the horizontal-roof case), a
+This module turns one closed-loop simulation result into the acceptance criteria of
+docs/method.md §2.7 (ids ``C1-*`` for the vertical-wall case, ``C2-*`` for the horizontal-roof case), a
 summary dictionary, a plain-text table and a JSON-ready list.
 
 It depends on NumPy only and imports nothing else from :mod:`smic`, so it can be used (and
@@ -83,7 +83,7 @@ __all__ = [
     "to_jsonable",
 ]
 
-# defaults from the model spec (§2.2, §2.5, §2.6); used only when r.meta lacks a key
+# defaults from docs/method.md (§2.2, §2.5, §2.6); used only when r.meta lacks a key
 _DEFAULT_F_D = 2.25  # N
 _DEFAULT_K = 2000.0  # N/m
 _DEFAULT_M_T = 4.5  # kg, m_b + m1 + m2
@@ -109,7 +109,7 @@ class Criterion:
     Attributes
     ----------
     id : str
-        Spec id, e.g. ``"C1-7a"``. Sub-parts of a row carry a letter; ``"s"`` marks the SOFT
+        Id in docs/method.md, e.g. ``"C1-7a"``. Sub-parts of a row carry a letter; ``"s"`` marks the SOFT
         part of a row whose main part is HARD (``"C1-3s"``).
     statement : str
         The paper's claim.
@@ -532,7 +532,7 @@ def _roof_criteria(s: _Signals, c: Mapping[str, float]) -> list[Criterion]:
 
 
 def model1_metrics(r: Any, *, case: str | None = None) -> list[Criterion]:
-    """Evaluate the Model-1 acceptance criteria of spec §2.7 on one result.
+    """Evaluate the Model-1 acceptance criteria of docs/method.md §2.7 on one result.
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
-"""Acceptance metrics for Model 2 (model spec §3.10): the wall scenario of §3.8.
+"""Acceptance metrics for Model 2 (docs/method.md §3.10): the wall scenario of §3.8.
 
-This module turns one closed-loop Model-2 result into the acceptance criteria of spec §3.10
+This module turns one closed-loop Model-2 result into the acceptance criteria of docs/method.md §3.10
 (ids ``M2-*``) and a summary dictionary. The table and JSON helpers, the :class:`Criterion`
 record and its conventions (a NaN measurement fails, a float limit is an upper bound, a tuple
 ``(lo, hi)`` a closed interval) are those of :mod:`smic.metrics`.
@@ -86,7 +86,7 @@ __all__ = [
     "to_jsonable",
 ]
 
-# spec §3.8-§3.10 values; F_d and the plant parameters come from the result when it has them
+# docs/method.md §3.8-§3.10 values; F_d and the plant parameters come from the result when it has them
 _F_D = 2.5  # N
 _Y_D = 4.5  # m, desired y_e on the wall
 _HEADING_D = math.radians(85.0)  # rad
@@ -98,7 +98,7 @@ _MM = 1e3
 
 _JUMP_WINDOW = (-0.1, 0.5)  # s relative to t_c (M2-8)
 _LATERAL_FD_LIMIT = 1e-4  # m/s, M2-9c: above the O(h^2) difference error, far below any slip
-_CONSTRAINT_TOL = 1e-9  # spec M2-9
+_CONSTRAINT_TOL = 1e-9  # docs/method.md M2-9
 
 
 def _check(measured: float, limit: float | tuple[float, float]) -> bool:
@@ -443,7 +443,7 @@ def _criteria(s: _Signals, c: dict[str, Any]) -> list[Criterion]:
 def model2_metrics(
     r: Any, *, velocity_map: Callable[[np.ndarray], np.ndarray] | None = None
 ) -> list[Criterion]:
-    """Evaluate the Model-2 acceptance criteria of spec §3.10 on one result.
+    """Evaluate the Model-2 acceptance criteria of docs/method.md §3.10 on one result.
 
     Parameters
     ----------

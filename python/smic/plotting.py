@@ -25,7 +25,7 @@ import numpy as np
 __all__ = ["plot_model1", "plot_channels", "plot_generic"]
 
 _DPI = 150
-_K_W_DEFAULT = 1000.0  # N/m, spec §2.5
+_K_W_DEFAULT = 1000.0  # N/m, docs/method.md §2.5
 _F_D_DEFAULT = 2.25  # N
 _K_DEFAULT = 2000.0  # N/m
 
@@ -147,7 +147,7 @@ class _Data:
         """Contact surface position along its normal [m] (x_w for the wall, y_w for the roof).
 
         ``meta["wall_position"]`` if given; otherwise the impedance-equilibrium placement of
-        spec §2.5, (final desired position along the normal) - F_d / K_w.
+        docs/method.md §2.5, (final desired position along the normal) - F_d / K_w.
         """
         if "wall_position" in self.meta:
             return float(self.meta["wall_position"])
@@ -307,7 +307,7 @@ def plot_model1(
 
     Notes
     -----
-    The surface position, when ``wall_position`` is absent, is the placement of spec §2.5:
+    The surface position, when ``wall_position`` is absent, is the placement of docs/method.md §2.5:
     final desired position along the normal minus F_d / K_w.
     """
     outdir = pathlib.Path(outdir)

@@ -1,4 +1,4 @@
-"""Figures for Model-2 results, after the paper's Figs. 19-22 (spec §3.10).
+"""Figures for Model-2 results, after the paper's Figs. 19-22 (docs/method.md §3.10).
 
 Same house style as :mod:`smic.plotting` (whose helpers are reused): figures are built on
 :class:`matplotlib.figure.Figure` directly, never :mod:`matplotlib.pyplot`, so no GUI backend
@@ -34,7 +34,7 @@ from .plotting import (
 
 __all__ = ["plot_model2"]
 
-_F_D = 2.5  # N, spec §3.8
+_F_D = 2.5  # N, docs/method.md §3.8
 _Y_D = 4.5  # m
 _K_W = 1000.0  # N/m
 _R_W = 0.2  # m [A-2.2]
@@ -66,7 +66,7 @@ class _Data:
         return np.asarray(self.r[name], dtype=float).reshape(-1)
 
     def wall(self) -> float:
-        """Wall position y_w [m]: ``meta["wall_position"]``, else 4.5 - F_d / K_w (spec §3.8)."""
+        """Wall y_w [m]: ``meta["wall_position"]``, else 4.5 - F_d / K_w (docs/method.md §3.8)."""
         for key in ("wall_position", "surface_position"):
             if key in self.meta:
                 return float(self.meta[key])

@@ -3,7 +3,7 @@
 Runs model 1 case 1 and case 2 and model 2, writes their figures (the analogues of the paper's
 Figs. 3–22), runs the studies of :mod:`smic.studies`, writes their figures, and writes a report
 (``report.md`` and ``report.json``) with one row per claim: the claim, the measured value, the
-tolerance, HARD/SOFT and pass/fail, plus the spec's list of what the paper leaves irreproducible.
+tolerance, HARD/SOFT and pass/fail, plus the list (docs/method.md §5) of what the paper leaves irreproducible.
 """
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ import numpy as np
 
 from ._jsonutil import json_default as _json_default
 
-#: spec §5: what the paper leaves out or states inconsistently (reported verbatim in the report)
+#: docs/method.md §5: what the paper leaves out or states inconsistently (reported verbatim)
 IRREPRODUCIBLE = [
     ("no controller gains or approach profiles",
      "The paper gives none of F1, F2, A, k, beta, phi, M_m, B_m, K_m, K_f, K_p, k_m: the gains of "
-     "spec §2.6/§3.9 are designed, so transient numbers (settling times, amplitudes, speeds) match "
+     "docs/method.md §2.6/§3.9 are designed, so transient numbers (settling times, amplitudes, speeds) match "
      "only loosely and are SOFT or banded."),
     ("model 1 base vibration of 1.5 mm",
      "A frictionless vertical wall has no vertical force; the impact reaches y only through arm "
@@ -190,7 +190,7 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
     for name in ("model1-wall", "model1-roof"):
         r = simulate(scenario(name), {"sim.record_every": 1})
         results[name] = r
-        add(f"{name} (spec §2.7)", metrics.model1_metrics(r))
+        add(f"{name} (docs/method.md §2.7)", metrics.model1_metrics(r))
         figures += plotting.plot_model1(r, out)
         runs_meta[name] = dict(r.meta)
     add("model 1, both cases", metrics.cross_case_metrics(results["model1-wall"],
@@ -206,7 +206,7 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
             crit = metrics_model2.model2_metrics(r)
             if name.endswith("paper-literal"):  # only its model properties are asserted (§3.6)
                 crit = [dataclass_replace(c, hard=False) for c in crit]
-            add(f"{name} (spec §3.10)", crit)
+            add(f"{name} (docs/method.md §3.10)", crit)
             figures += plotting_model2.plot_model2(r, out, prefix=name.replace("-", "_"))
 
     # --- the studies -----------------------------------------------------------------------
@@ -274,7 +274,7 @@ def _markdown(report, sections) -> str:
              f"smic {prov['smic']}, CasADi {prov['casadi']}, codegen hashes "
              + ", ".join(f"{k} `{v[:12]}`" for k, v in prov["codegen_hash"].items())
              + f"; wall time {prov['wall_time_s']:.1f} s.", "",
-             "Each row: the claim (the paper's statement, or the spec's physics check), the "
+             "Each row: the claim (the paper's statement, or a physics check of docs/method.md), the "
              "measured value, the tolerance, HARD (must pass) or SOFT (reported), and the result. "
              "Every parameter and gain of every run is in `report.json` (provenance.configs and "
              "runs).", ""]
@@ -289,7 +289,7 @@ def _markdown(report, sections) -> str:
             lines.append(f"| {c.id} | {'HARD' if c.hard else 'SOFT'} | {c.statement} | "
                          f"{c.criterion} | {_fmt(c.measured)} {c.unit} | {_fmt(c.limit)} | {res} |")
         lines.append("")
-    lines += ["## What the paper leaves irreproducible (spec §5)", ""]
+    lines += ["## What the paper leaves irreproducible (docs/method.md §5)", ""]
     lines += [f"- **{r['item']}**: {r['why']}" for r in report["irreproducible"]]
     lines += ["", f"HARD rows not met: {n_hard_fail}.", ""]
     return "\n".join(lines)

@@ -1,4 +1,4 @@
-"""Built-in scenarios (spec §2.5–§2.6): the paper's test cases as configurations.
+"""Built-in scenarios (docs/method.md §2.5–§2.6): the paper's test cases as configurations.
 
 Each scenario is a function returning the nested dict of a :class:`~smic.config.Config`; the
 registry :data:`SCENARIOS` is the one list of their names.
@@ -16,7 +16,7 @@ GAIN_SETS = ("default", "paper_strict")
 
 
 def model1_gains(gains: str = "default", K_w: float = 1000.0) -> dict:
-    """Default SMIC gains of Model 1 (spec §2.6) as a controller section.
+    """Default SMIC gains of Model 1 (docs/method.md §2.6) as a controller section.
 
     Contact-phase impedance omega_c ~ 11 rad/s with damping ratio 0.9, sliding bandwidth
     omega_s = 20 rad/s (40 and no contact-force compensation for ``"paper_strict"``).
@@ -114,7 +114,7 @@ def model1_roof(gains: str = "default") -> dict:
 
 
 def model2_gains(gains: str = "default", K_w: float = 1000.0) -> dict:
-    """Default SMIC gains of Model 2 (spec §3.9): omega_m = 3 rad/s, omega_s = 3 rad/s."""
+    """Default SMIC gains of Model 2 (docs/method.md §3.9): omega_m = 3 rad/s, omega_s = 3 rad/s."""
     if gains not in GAIN_SETS:
         raise ConfigError(f"gains = {gains!r}: must be one of {', '.join(GAIN_SETS)}")
     K_m = [9.0] * 5
@@ -133,7 +133,7 @@ def model2_gains(gains: str = "default", K_w: float = 1000.0) -> dict:
 
 
 def model2_wall(gains: str = "default", paper_literal: bool = False) -> dict:
-    """Model 2: approach and press a wall normal to y (spec §3.8) [A-2.6].
+    """Model 2: approach and press a wall normal to y (docs/method.md §3.8) [A-2.6].
 
     ``paper_literal``: the paper's suspension values as per-corner springs (s_K = 1, §3.6).
     """
@@ -193,7 +193,7 @@ def scenario(name: str, gains: str = "default") -> Config:
     name : str
         One of :func:`list_scenarios` (``"model1-wall"``, ``"model1-roof"``).
     gains : {"default", "paper_strict"}
-        Gain set of spec §2.6.
+        Gain set of docs/method.md §2.6.
 
     Raises
     ------

@@ -4,7 +4,7 @@ Each study is a function returning a plain dict of numbers (and the raw arrays i
 plus a list of :class:`~smic.metrics.Criterion` rows for the report.  The same functions run in
 the test suite on shorter grids.
 
-1. :func:`ablation`       fast laws (26)/(27)/none, paper-strict gains, y_k options (spec §1.8, §1.9)
+1. :func:`ablation`       fast laws (26)/(27)/none, paper-strict gains, y_k options (docs/method.md §1.8, §1.9)
 2. :func:`mismatch`       SMIC vs classical impedance under controller-model errors
 3. :func:`tikhonov`       O(eps) of the slow/full difference over decades of base stiffness (V-14)
    :func:`fast_law_damping`  linearized base-mode damping with and without the fast law (V-15, S-FAST)
@@ -72,7 +72,7 @@ def force_overshoot(r) -> float:
 
 
 def _fast_gains(cfg: Config):
-    """Design-rule gains of the fast laws at the initial configuration (spec §1.9)."""
+    """Design-rule gains of the fast laws at the initial configuration (docs/method.md §1.9)."""
     model = get_model(cfg.model)
     run = prepare(cfg)
     q0 = np.array(run.x0[:model.nq])
@@ -123,7 +123,7 @@ def ablation(cases=("model1-wall", "model1-roof")) -> dict:
         f27 = by[(case, "SMIC + fast law (27)")]
         crit.append(_crit(f"A-2 {case}", "paper: the composite law (28) damps the base vibration",
                           "settling time of the base vibration with (27) / without <= 0.9 at the "
-                          "paper's k = 2000 N/m (spec §1.9: not expected, eps is not small there; "
+                          "paper's k = 2000 N/m (docs/method.md §1.9: not expected, eps is not small there; "
                           "see V-15 for the stiff base)",
                           f27["vibration_settling_s"] / max(d["vibration_settling_s"], 1e-9), 0.9,
                           hard=False))
@@ -296,7 +296,7 @@ def fast_law_damping(stiff=(2e5, 2e6), kp_nominal=(0.0, 10.0, 28.7),
     for ws in omega_s:
         for kp in kp_nominal:
             over = {"controller.k_s": 2 * ws * 0.05, "controller.beta": ws**2}
-            if ws == 4.0:  # spec: omega_s = 4 with K_m = 9 (slow bandwidth 3-4 rad/s)
+            if ws == 4.0:  # docs/method.md S-FAST: omega_s = 4 with K_m = 9 (slow bandwidth 3-4 rad/s)
                 over.update({"controller.K_m": 9.0, "controller.B_m": 6.0})
             if kp > 0:
                 over.update({"controller.fast": "ydot", "controller.K_p": kp})

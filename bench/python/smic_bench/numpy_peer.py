@@ -1,7 +1,7 @@
 """Peer 1: model 1's closed loop in NumPy, written the way a researcher would (hand RK4 loop).
 
-The plant terms are the closed form of spec §2.3/§2.5 (typed as in ``tests/model1_reference.py``);
-the SMIC law is spec §1.10 with the packed gains of :func:`smic.prepare` (the same numbers the
+The plant terms are the closed form of docs/method.md §2.3/§2.5 (as typed in ``tests/model1_reference.py``);
+the SMIC law is docs/method.md §1.10 with the packed gains of :func:`smic.prepare` (the same numbers the
 core receives).  Supported: the default variant (SMIC law, ``slow_configuration = measured``,
 contact-force compensation on or off, no fast law, square task); anything else raises.
 """
@@ -24,7 +24,7 @@ def unpack(layout: dict, vec) -> dict:
 
 
 class Model1Terms:
-    """Closed-form model-1 terms for one parameter set (spec §2.3, §2.5)."""
+    """Closed-form model-1 terms for one parameter set (docs/method.md §2.3, §2.5)."""
 
     def __init__(self, P: dict):
         self.P = P
@@ -179,7 +179,7 @@ class NumpyClosedLoop:
         return np.concatenate([qd, qdd, Zc_dot, s])
 
     def initial_state(self):
-        """x(0) with Z_c(0) = -F2^-1 (e_dot(0) + F1 e(0)) and I_s(0) = 0 (spec §1.10)."""
+        """x(0) with Z_c(0) = -F2^-1 (e_dot(0) + F1 e(0)) and I_s(0) = 0 (docs/method.md §1.10)."""
         nq, m, C = self.nq, self.m, self.C
         x0 = np.asarray(self.run.x0, dtype=float)
         q, qd = x0[:nq], x0[nq:]

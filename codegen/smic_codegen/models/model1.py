@@ -1,4 +1,4 @@
-"""Model 1: planar 2-link arm on a vehicle with a flexible vertical platform (spec §2).
+"""Model 1: planar 2-link arm on a vehicle with a flexible vertical platform (docs/method.md §2).
 
 Coordinates ``X = [y, x, theta1, theta2]``: ``y`` is the platform's vertical position measured
 from the spring's free length (flexible, fast), ``x`` the vehicle/platform horizontal position,
@@ -17,7 +17,7 @@ from ..spec import (BodySpec, EndEffectorSpec, FlexibleSpec, JointSpec, ModelSpe
 
 SPEC = ModelSpec(
     name="model1",
-    doc="2-DOF planar arm on a 1-DOF moving base with a flexible vertical coupling (spec §2)",
+    doc="2-DOF planar arm on a 1-DOF moving base, flexible vertical coupling (docs/method.md §2)",
     parameters=(
         Parameter("m_v", 5.0, "kg", "vehicle mass (moves in x only)", 0.0, True),
         Parameter("m_b", 2.5, "kg", "base platform mass (moves in x and y)", 0.0, True),

@@ -1,6 +1,6 @@
-"""Model 2: 10-DOF FBMM — differential-drive base on a nonlinear suspension + 4-DOF arm (spec §3).
+"""Model 2: 10-DOF FBMM — differential-drive base on a suspension + 4-DOF arm (docs/method.md §3).
 
-Coordinates (spec §3.3) ``q = [z_b, theta_b, phi_b | x_b, y_b, psi_b, theta_l, theta_r,
+Coordinates (docs/method.md §3.3) ``q = [z_b, theta_b, phi_b | x_b, y_b, psi_b, theta_l, theta_r,
 theta1..theta4]``; the fast coordinates are the suspension heave, pitch and roll.  The state
 velocities are the quasi-velocities ``v = [z_b', theta_b', phi_b', theta_l', theta_r',
 theta1'..theta4']`` with ``q' = S(q) v`` (rolling without slip and no lateral slip of the rear
@@ -36,7 +36,7 @@ def _corner(sx, sy):
 SPEC = ModelSpec(
     name="model2",
     doc=("10-DOF FBMM: nonholonomic differential-drive base on a nonlinear suspension "
-         "(heave, pitch, roll) + 4-DOF arm (spec §3)"),
+         "(heave, pitch, roll) + 4-DOF arm (docs/method.md §3)"),
     parameters=(
         Parameter("m_b", 20.0, "kg", "plate (sprung) mass", 0.0, True),
         Parameter("a", 1.0, "m", "plate half length", 0.0, True),

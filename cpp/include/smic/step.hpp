@@ -14,7 +14,7 @@ namespace smic {
 bool rhs(const Model& model, Data& data, double t, const double* x, double* xdot, double* aux);
 
 /// Set the initial state: `x0` holds [q, qd] (2 nq); the compensator starts on the sliding
-/// surface (Z_c(0) = -F2^-1(e_dot + F1 e), spec §1.10) and I_s(0) = 0.  Resets time and status.
+/// surface (Z_c(0) = -F2^-1(e_dot + F1 e), docs/method.md §1.10) and I_s(0) = 0. Resets time and status.
 void reset(const Model& model, Data& data, const double* x0);
 
 /// Advance `data` by one step of `data.dt` with `data.integrator`.  THE step: every path
