@@ -191,3 +191,33 @@ def test_method_contents_links_resolve(method_text):
     assert links, "docs/method.md has a contents line linking its sections"
     assert not sorted(set(links) - anchors), sorted(set(links) - anchors)
     assert _github_anchor("§2.7 Acceptance criteria (model 1)") == "27-acceptance-criteria-model-1"
+
+
+# --- project metadata agrees with pyproject.toml ---------------------------------------------------
+
+
+def _cff_scalar(text: str, key: str, indent: str = "") -> str:
+    """The value of a top-level (or ``indent``-ed) ``key: value`` line of CITATION.cff, unquoted."""
+    match = re.search(rf"^{indent}{key}: *\"?([^\"\n]+)\"?$", text, re.M)
+    assert match, f"CITATION.cff has no {key!r}"
+    return match.group(1).strip()
+
+
+def test_citation_file_matches_pyproject_and_method_reference(method_text):
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    cff = (ROOT / "CITATION.cff").read_text(encoding="utf-8")
+    assert _cff_scalar(cff, "version") == project["version"]
+    assert _cff_scalar(cff, "license") == project["license"]["text"]
+    # LICENSE carries the text of the SPDX license that pyproject.toml declares
+    license_title = {"BSD-3-Clause": "BSD 3-Clause License"}[project["license"]["text"]]
+    assert (ROOT / "LICENSE").read_text(encoding="utf-8").splitlines()[0] == license_title
+    # the paper CITATION.cff cites is the one docs/method.md restates (quoted as a block there)
+    paper_title = _cff_scalar(cff, "title", indent="    ")
+    assert paper_title in " ".join(re.sub(r"^> ?", "", method_text, flags=re.M).split())
+    # the helper really reads the file: a key it lacks is an error, not an empty match
+    with pytest.raises(AssertionError, match="no 'doi'"):
+        _cff_scalar(cff, "doi")
