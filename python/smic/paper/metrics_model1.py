@@ -1,10 +1,10 @@
 """Acceptance metrics of the paper's model 1 (docs/method.md §2.7).
 
-This module turns one closed-loop simulation result into the acceptance criteria of the model
-spec, §2.7 (ids ``C1-*`` for the vertical-wall case, ``C2-*`` for the horizontal-roof case), a
+This module turns one closed-loop simulation result into the acceptance criteria of
+docs/method.md §2.7 (ids ``C1-*`` for the vertical-wall case, ``C2-*`` for the horizontal-roof case), a
 summary dictionary, a plain-text table and a JSON-ready list.
 
-The criteria themselves are data (``smic/paper/criteria/model1_wall.toml`` and
+The criteria themselves are data (``smic/paper/tables/model1_wall.toml`` and
 ``model1_roof.toml``, evaluated by :mod:`smic.analysis.criteria`); this module computes the
 named metrics they refer to (:func:`named_metrics`, namespace ``paper``).  It needs NumPy and
 the criteria evaluator only, so it can be used (and tested) without the compiled extension.
@@ -87,7 +87,7 @@ __all__ = [
     "to_jsonable",
 ]
 
-# defaults from the model spec (§2.2, §2.5, §2.6); used only when r.meta lacks a key
+# defaults from docs/method.md (§2.2, §2.5, §2.6); used only when r.meta lacks a key
 _DEFAULT_F_D = 2.25  # N
 _DEFAULT_K = 2000.0  # N/m
 _DEFAULT_M_T = 4.5  # kg, m_b + m1 + m2

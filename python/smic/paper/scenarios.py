@@ -18,7 +18,7 @@ GAIN_SETS = ("default", "paper_strict")
 
 
 def model1_gains(gains: str = "default", K_w: float = 1000.0) -> dict:
-    """Default SMIC gains of Model 1 (spec §2.6) as a controller section.
+    """Default SMIC gains of Model 1 (docs/method.md §2.6) as a controller section.
 
     Contact-phase impedance omega_c ~ 11 rad/s with damping ratio 0.9, sliding bandwidth
     omega_s = 20 rad/s (40 and no contact-force compensation for ``"paper_strict"``).
@@ -116,7 +116,7 @@ def model1_roof(gains: str = "default") -> dict:
 
 
 def model2_gains(gains: str = "default", K_w: float = 1000.0) -> dict:
-    """Default SMIC gains of Model 2 (spec §3.9): omega_m = 3 rad/s, omega_s = 3 rad/s."""
+    """Default SMIC gains of Model 2 (docs/method.md §3.9): omega_m = 3 rad/s, omega_s = 3 rad/s."""
     if gains not in GAIN_SETS:
         raise ConfigError(f"gains = {gains!r}: must be one of {', '.join(GAIN_SETS)}")
     K_m = [9.0] * 5
@@ -135,7 +135,7 @@ def model2_gains(gains: str = "default", K_w: float = 1000.0) -> dict:
 
 
 def model2_wall(gains: str = "default", paper_literal: bool = False) -> dict:
-    """Model 2: approach and press a wall normal to y (spec §3.8) [A-2.6].
+    """Model 2: approach and press a wall normal to y (docs/method.md §3.8) [A-2.6].
 
     ``paper_literal``: the paper's suspension values as per-corner springs (s_K = 1, §3.6).
     """
