@@ -178,6 +178,21 @@ def _case_of(n) -> str:
     return "surface"
 
 
+def _check_initial_penetration(surf, n, pe0, offset) -> None:
+    """ConfigError if the end effector starts inside an enabled contact surface that the
+    config did not ask to start in (``environment.surface.initial_penetration``)."""
+    depth = float(n @ pe0) - offset  # > 0: inside (n points into the surface)
+    if depth > 0.0 and not surf.initial_penetration and (surf.stiffness > 0 or surf.damping > 0):
+        what = f"contact surface {surf.name!r}" if surf.name else "the contact surface"
+        raise ConfigError(
+            f"environment.surface: the end effector starts {depth:.6g} m inside {what} "
+            f"(normal {list(surf.normal)}, n . p_e(0) = {float(n @ pe0):.6g} m > offset "
+            f"{offset:.6g} m), so the run would start with a contact force of about "
+            f"{surf.stiffness * depth:.4g} N that the config does not ask for; move the surface "
+            "(environment.surface.offset, or origin = 'initial'), change sim.q0, disable it "
+            "(enabled = false) or allow it (initial_penetration = true)")
+
+
 def prepare(cfg: Config) -> RunInputs:
     """Translate a validated configuration into the core's inputs."""
     model = get_model(cfg.model)
@@ -208,8 +223,12 @@ def prepare(cfg: Config) -> RunInputs:
     surf = cfg.environment.surface
     n = np.array(surf.normal)
     offset = surf.offset + (float(n @ pe0) if surf.origin == "initial" else 0.0)
+    if surf.enabled:
+        _check_initial_penetration(surf, n, pe0, offset)
+    # a disabled surface exerts nothing: neither its spring nor its damper
     pe_vals = {"normal": n, "position": offset * n,
-               "K_w": surf.stiffness if surf.enabled else 0.0, "c_w": surf.damping}
+               "K_w": surf.stiffness if surf.enabled else 0.0,
+               "c_w": surf.damping if surf.enabled else 0.0}
     pe = _pack(model.layouts["pe"], pe_vals)
     road = cfg.environment.road
     nsteps = int(round(sim.t_final / sim.dt))

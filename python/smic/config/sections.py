@@ -146,31 +146,51 @@ class TaskConfig:
 
 @dataclass(frozen=True)
 class SurfaceConfig:
-    """Unilateral, frictionless, compliant contact plane ``n . p = offset``."""
+    """Unilateral, frictionless, compliant contact plane ``n . p = offset``.
+
+    A config has a contact surface only where it places one: by ``name`` (a contact surface of
+    the model's description) or by ``normal`` (and ``offset``).  Without either the surface
+    is off (``enabled = false``), so a config that names only a model holds its pose in free
+    space instead of pressing into a default plane.  A run that would start with the end
+    effector inside an enabled surface is a :class:`~smic.ConfigError` (see
+    :func:`smic.prepare`) unless ``initial_penetration = true`` asks for it.
+    """
 
     normal: tuple = (1.0, 0.0)
     offset: float = 0.0
     origin: str = "absolute"  # "absolute" | "initial": offset from n . p_e at t = 0
     stiffness: float = 1000.0
     damping: float = 0.0
-    enabled: bool = True
+    enabled: bool = False
+    initial_penetration: bool = False
+    name: str = ""
 
     @staticmethod
     def from_dict(path, d, dim, named=None) -> "SurfaceConfig":
         """``named``: the model's contact surfaces ``{name: {normal, offset, stiffness,
         damping}}`` (from its description); ``name = "wall"`` in ``d`` takes that surface's
-        values for every key ``d`` does not give.  The name itself is not kept: the config
-        holds the resolved values, so it round-trips without the model's description."""
-        _check_keys(path, d, [f.name for f in fields(SurfaceConfig)] + ["name"])
-        if "name" in d:
+        values for every key ``d`` does not give.  The config keeps the resolved values (and
+        the name, for messages), so it round-trips."""
+        _check_keys(path, d, [f.name for f in fields(SurfaceConfig)])
+        name = d.get("name", "")
+        if name != "":
             named = named or {}
-            nm = d["name"]
-            if not isinstance(nm, str) or nm not in named:
-                raise ConfigError(f"{path}.name = {nm!r}: "
+            if not isinstance(name, str) or name not in named:
+                raise ConfigError(f"{path}.name = {name!r}: "
                                   + (f"must be one of {', '.join(map(repr, named))}"
-                                     f"{_suggest(nm, list(named))}" if named else
+                                     f"{_suggest(name, list(named))}" if named else
                                      "this model's description defines no contact_surfaces"))
-            d = {**named[nm], **{k: v for k, v in d.items() if k != "name"}}
+            d = {**named[name], **{k: v for k, v in d.items() if k != "name"}}
+        placed = "normal" in d
+        enabled = _bool(f"{path}.enabled", d.get("enabled", placed))
+        # a surface described but not placed is a mistake, not a silent "off"
+        if not placed and (enabled or ("enabled" not in d and d)):
+            given = sorted(k for k in d if k != "enabled")
+            raise ConfigError(
+                f"{path}: {'enabled = true' if 'enabled' in d else ', '.join(given)} without "
+                f"a place for the surface; give {path}.name (one of the model's contact "
+                f"surfaces: {', '.join(map(repr, named or {})) or 'none defined'}) or "
+                f"{path}.normal (and offset), or set {path}.enabled = false")
         n = np.array(_vector(f"{path}.normal", d.get("normal", [1.0] + [0.0] * (dim - 1)), dim))
         if np.linalg.norm(n) < 1e-12:
             raise ConfigError(f"{path}.normal = {n.tolist()}: must be a nonzero vector")
@@ -182,7 +202,10 @@ class SurfaceConfig:
             origin=_choice(f"{path}.origin", d.get("origin", "absolute"), ("absolute", "initial")),
             stiffness=_number(f"{path}.stiffness", d.get("stiffness", 1000.0), 0.0, unit="N/m"),
             damping=_number(f"{path}.damping", d.get("damping", 0.0), 0.0, unit="N*s/m"),
-            enabled=_bool(f"{path}.enabled", d.get("enabled", True)),
+            enabled=enabled,
+            initial_penetration=_bool(f"{path}.initial_penetration",
+                                      d.get("initial_penetration", False)),
+            name=name,
         )
 
 
