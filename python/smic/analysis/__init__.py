@@ -1,0 +1,1 @@
+"""Analysis of runs by role, for any model: metrics, declared criteria."""
