@@ -32,6 +32,31 @@ T get(const py::dict& kw, const char* key) {
 }
 
 
+// Per-run metric constants (smic.analysis.MetricParams as a dict) -> MetricParams; t_end is
+// set by BatchJob::add from the run's length.  Unknown keys are an error.
+smic::MetricParams metric_params(const py::dict& metric) {
+  smic::MetricParams mp;
+  const std::pair<const char*, double*> scalars[] = {
+      {"F_d", &mp.F_d}, {"tail", &mp.tail}, {"force_band", &mp.force_band},
+      {"contact_grace", &mp.contact_grace}, {"sample_spacing", &mp.sample_spacing},
+      {"tol", &mp.tol}};
+  std::string known = "deflection_band";
+  for (const auto& [key, dst] : scalars) known += std::string(", ") + key;
+  for (auto item : metric) {
+    const std::string k = py::str(item.first);
+    bool found = k == "deflection_band";
+    for (const auto& [key, dst] : scalars) found = found || k == key;
+    if (!found)
+      throw py::value_error("BatchJob.add: unknown metric parameter '" + k + "'; known: " +
+                            known);
+  }
+  for (const auto& [key, dst] : scalars)
+    if (metric.contains(key)) *dst = metric[key].cast<double>();
+  if (metric.contains("deflection_band"))
+    mp.deflection_band = metric["deflection_band"].cast<std::vector<double>>();
+  return mp;
+}
+
 // The keyword arrays of RunInputs.core_kwargs() (the same fields as _core.simulate) -> RunConfig.
 // Unknown keys are an error, so a new core input cannot be silently ignored by batches.
 smic::RunConfig run_config(const smic::Model& model, const py::dict& kw, const py::dict& metric) {
@@ -64,42 +89,27 @@ smic::RunConfig run_config(const smic::Model& model, const py::dict& kw, const p
   rc.config = smic_py::make_run_data(model, in, rc.x0);
   rc.nsteps = in.nsteps;
   rc.record_every = in.record_every;
-  smic::MetricParams& mp = rc.metric;
-  auto num = [&](const char* key, double& dst) {
-    if (metric.contains(key)) dst = metric[key].cast<double>();
-  };
-  for (auto item : metric) {
-    const std::string k = py::str(item.first);
-    if (k != "F_d" && k != "y_ref" && k != "n_y" && k != "k" && k != "force_band" &&
-        k != "vib_band" && k != "tail" && k != "tol")
-      throw py::value_error("BatchJob.add: unknown metric parameter '" + k +
-                            "'; known: F_d, y_ref, n_y, k, force_band, vib_band, tail, tol");
-  }
-  num("F_d", mp.F_d);
-  num("y_ref", mp.y_ref);
-  num("n_y", mp.n_y);
-  num("k", mp.k);
-  num("force_band", mp.force_band);
-  num("vib_band", mp.vib_band);
-  num("tail", mp.tail);
-  num("tol", mp.tol);
+  rc.metric = metric_params(metric);
   return rc;
 }
 
+// The metric channel lists (smic.analysis.metric_channel_indices) -> MetricChannels.
 smic::MetricChannels channels_from(const py::dict& ch) {
   smic::MetricChannels c;
+  const std::pair<const char*, std::vector<int>*> lists[] = {
+      {"error", &c.error}, {"flexible", &c.flexible}, {"quasi_static", &c.quasi_static},
+      {"input", &c.input}, {"sliding", &c.sliding}};
+  std::string known = "force";
+  for (const auto& [key, dst] : lists) known += std::string(", ") + key;
   for (auto item : ch) {
     const std::string k = py::str(item.first);
-    if (k != "force" && k != "vib" && k != "pos" && k != "pos_ref" && k != "u" && k != "s")
-      throw py::value_error("metric channels: unknown key '" + k +
-                            "'; known: force, vib, pos, pos_ref, u, s");
+    bool found = k == "force";
+    for (const auto& [key, dst] : lists) found = found || k == key;
+    if (!found) throw py::value_error("metric channels: unknown key '" + k + "'; known: " + known);
   }
   if (ch.contains("force")) c.force = ch["force"].cast<int>();
-  if (ch.contains("vib")) c.vib = ch["vib"].cast<int>();
-  if (ch.contains("pos")) c.pos = ch["pos"].cast<std::vector<int>>();
-  if (ch.contains("pos_ref")) c.pos_ref = ch["pos_ref"].cast<std::vector<int>>();
-  if (ch.contains("u")) c.u = ch["u"].cast<std::vector<int>>();
-  if (ch.contains("s")) c.s = ch["s"].cast<std::vector<int>>();
+  for (const auto& [key, dst] : lists)
+    if (ch.contains(key)) *dst = ch[key].cast<std::vector<int>>();
   return c;
 }
 
@@ -152,7 +162,8 @@ py::dict results(smic::BatchJob& job) {
   py::array_t<int> status(n), fail_index(n);
   py::array_t<std::int64_t> nstep(n), fail_step(n);
   Array fail_time(n), fail_value(n);
-  Array metrics({n, static_cast<py::ssize_t>(smic::kNumMetrics)});
+  const py::ssize_t nm = static_cast<py::ssize_t>(job.channels().size());
+  Array metrics({n, nm});
   auto st = status.mutable_unchecked<1>();
   auto fi = fail_index.mutable_unchecked<1>();
   auto ns = nstep.mutable_unchecked<1>();
@@ -168,7 +179,7 @@ py::dict results(smic::BatchJob& job) {
     fs(i) = o.fail_step;
     ft(i) = o.fail_time;
     fv(i) = o.fail_value;
-    for (int k = 0; k < smic::kNumMetrics; ++k) mt(i, k) = o.metrics[k];
+    for (py::ssize_t k = 0; k < nm; ++k) mt(i, k) = o.metrics[k];
   }
   py::dict r;
   r["status"] = status;
@@ -201,9 +212,14 @@ py::dict trajectory(smic::BatchJob& job, py::ssize_t i) {
 }  // namespace
 
 void bind_batch(py::module_& m) {
-  auto names = py::list();
-  for (int i = 0; i < smic::kNumMetrics; ++i) names.append(smic::metric_names()[i]);
-  m.attr("METRIC_NAMES") = py::tuple(names);
+  // (name, role, needs_end) of every metric kind in output order (smic.analysis checks its table)
+  static const char* const roles[] = {"run", "task_row", "flexible", "actuated"};
+  auto kinds = py::list();
+  for (int i = 0; i < smic::kNumMetricKinds; ++i) {
+    const smic::MetricKindInfo& k = smic::metric_kinds()[i];
+    kinds.append(py::make_tuple(k.name, roles[static_cast<int>(k.role)], k.needs_end));
+  }
+  m.attr("METRIC_KINDS") = py::tuple(kinds);
   m.attr("RUN_CANCELLED") = smic::kRunCancelled;
   py::class_<smic::BatchJob>(m, "BatchJob",
                              "Runs on the persistent C++ thread pool with online metrics.")
@@ -213,13 +229,21 @@ void bind_batch(py::module_& m) {
            }),
            py::arg("model"), py::arg("channels"), py::arg("traj_every") = 0,
            py::keep_alive<1, 2>(),
-           "channels: {force, vib, pos, pos_ref, u, s} indices into [state, aux]; "
+           "channels: {force, error, flexible, quasi_static, input, sliding} indices into "
+           "[state, aux] (smic.analysis.metric_channel_indices); "
            "traj_every: 0 = no trajectories, n = keep every n-th sample")
       .def(
           "add",
           [](smic::BatchJob& job, const py::dict& run, const py::dict& metric) {
             try {
-              job.add(run_config(job.model(), run, metric));
+              smic::RunConfig rc = run_config(job.model(), run, metric);
+              if (rc.metric.deflection_band.size() != job.channels().flexible.size())
+                throw py::value_error(
+                    "BatchJob.add: metric deflection_band has " +
+                    std::to_string(rc.metric.deflection_band.size()) +
+                    " entries, the metric channels name " +
+                    std::to_string(job.channels().flexible.size()) + " flexible coordinates");
+              job.add(std::move(rc));
             } catch (const std::invalid_argument& e) {
               throw py::value_error(e.what());
             }

@@ -78,16 +78,10 @@ class BatchSink final : public SampleSink {
 BatchJob::BatchJob(const Model& model, MetricChannels channels, int traj_every)
     : model_(model), channels_(std::move(channels)), traj_every_(traj_every) {
   if (traj_every < 0) throw std::invalid_argument("traj_every must be >= 0");
-  const int nc = model.nchan();
-  auto valid = [nc](int i) { return i >= 0 && i < nc; };
-  bool ok = (channels_.force < 0 || valid(channels_.force)) &&
-            (channels_.vib < 0 || valid(channels_.vib)) &&
-            channels_.pos.size() == channels_.pos_ref.size();
-  for (const auto* v : {&channels_.pos, &channels_.pos_ref, &channels_.u, &channels_.s})
-    for (int i : *v) ok = ok && valid(i);
-  if (!ok)
-    throw std::invalid_argument("metric channels: every index must be in [0, " +
-                                std::to_string(nc) + ") and pos/pos_ref must pair up");
+  const std::string bad = channels_.invalid(model.nchan());
+  if (!bad.empty())
+    throw std::invalid_argument("metric channels: " + bad + "; every index must be in [0, " +
+                                std::to_string(model.nchan()) + ")");
 }
 
 BatchJob::~BatchJob() {
@@ -116,7 +110,7 @@ void BatchJob::start(int threads) {
   if (threads < 1) throw std::invalid_argument("threads must be >= 1");
   started_ = true;
   RunOutput blank;
-  blank.metrics.fill(std::numeric_limits<double>::quiet_NaN());
+  blank.metrics.assign(channels_.size(), std::numeric_limits<double>::quiet_NaN());
   out_.assign(runs_.size(), blank);  // never-started runs stay cancelled with NaN metrics
   if (runs_.empty()) return;
   const int n = std::min<std::size_t>(threads, runs_.size());

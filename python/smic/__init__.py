@@ -18,6 +18,7 @@ from .scenarios import list_scenarios, scenario
 from .simulate import prepare, simulate
 from .stability import StabilityWarning
 from .sweep import sweep  # noqa: E402  (needs pandas only when called)
+from .analysis import analyze
 
 def __getattr__(name):
     # the description classes live with the code generator (no CasADi needed to import them)
@@ -29,7 +30,7 @@ def __getattr__(name):
 
 
 __all__ = [
-    "CompileError", "ModelSpec", "cache_dir", "cache_entries", "clear_cache", "compile_model",
+    "CompileError", "ModelSpec", "analyze", "cache_dir", "cache_entries", "clear_cache", "compile_model",
     "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
     "StabilityWarning",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",

@@ -1,7 +1,8 @@
 """Validated, immutable simulation configurations.
 
 A :class:`Config` has the sections ``plant`` (physical parameters by the model's names),
-``controller``, ``task``, ``environment`` and ``sim``.  Every field has a dotted path
+``controller``, ``task``, ``environment``, ``sim`` and ``analysis`` (tunables of the run
+metrics).  Every field has a dotted path
 (``"plant.k"``, ``"controller.k_s"``, ``"task.reference.0.velocity"``, ``"sim.dt"``) that
 :meth:`Config.replace`, :func:`smic.simulate` overrides and sweeps use.  Every bad value raises
 :class:`~smic.ConfigError` naming the field, the value and what is allowed.
@@ -541,7 +542,58 @@ class SimConfig:
         return cfg
 
 
-SECTIONS = ("plant", "controller", "task", "environment", "sim")
+#: band b_c of deflection_settling_time for a flexible coordinate not named in
+#: analysis.deflection_band [m or rad: the coordinate's SI unit]
+DEFAULT_DEFLECTION_BAND = 1.5e-4
+
+
+@dataclass(frozen=True)
+class AnalysisConfig:
+    """Tunables of the run metrics (``smic.analyze`` and the sweep columns).
+
+    Attributes
+    ----------
+    tail : float             window of F_final at the end of the run [s], > 0
+    force_band : float       relative band of F_settling_time (of F_d), > 0
+    contact_grace : float    time after t_contact before a lost contact counts [s], >= 0
+    deflection_band : mapping
+        ``{flexible coordinate: band}`` of deflection_settling_time [the coordinate's unit],
+        each > 0; every flexible coordinate of the model, :data:`DEFAULT_DEFLECTION_BAND`
+        unless given.
+    """
+
+    tail: float = 1.0
+    force_band: float = 0.05
+    contact_grace: float = 0.05
+    deflection_band: Mapping = field(default_factory=lambda: MappingProxyType({}))
+
+    @staticmethod
+    def from_dict(path, d, flexible) -> "AnalysisConfig":
+        _check_keys(path, d, [f.name for f in fields(AnalysisConfig)])
+        bands = d.get("deflection_band", {})
+        if not isinstance(bands, Mapping):
+            raise ConfigError(f"{path}.deflection_band = {bands!r}: expected a table "
+                              f"{{coordinate = band}} over the flexible coordinates "
+                              f"({', '.join(flexible) or 'none'})")
+        for c in bands:
+            if c not in flexible:
+                raise ConfigError(f"{path}.deflection_band.{c}: not a flexible coordinate of the "
+                                  f"model{_suggest(c, flexible)}; flexible coordinates: "
+                                  f"{', '.join(flexible) or 'none'}")
+        return AnalysisConfig(
+            tail=_number(f"{path}.tail", d.get("tail", 1.0), 0.0, strict=True, unit="s"),
+            force_band=_number(f"{path}.force_band", d.get("force_band", 0.05), 0.0,
+                               strict=True),
+            contact_grace=_number(f"{path}.contact_grace", d.get("contact_grace", 0.05), 0.0,
+                                  unit="s"),
+            deflection_band=MappingProxyType({
+                c: _number(f"{path}.deflection_band.{c}",
+                           bands.get(c, DEFAULT_DEFLECTION_BAND), 0.0, strict=True)
+                for c in flexible}),
+        )
+
+
+SECTIONS = ("plant", "controller", "task", "environment", "sim", "analysis")
 
 
 @dataclass(frozen=True)
@@ -559,6 +611,7 @@ class Config:
     environment: EnvironmentConfig
     sim: SimConfig
     name: str = ""
+    analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
 
     # -- construction -----------------------------------------------------------------------
     @staticmethod
@@ -588,6 +641,7 @@ class Config:
                                                     len(model.ee_axes), model.contact_surfaces),
             sim=SimConfig.from_dict("sim", d.get("sim", {}), model),
             name=d.get("name", ""),
+            analysis=AnalysisConfig.from_dict("analysis", d.get("analysis", {}), model.flexible),
         )
         check_inertia(model, cfg.sim.q0, full, "plant")
         if cfg.controller.model:

@@ -8,56 +8,34 @@ status.  Every run goes through :func:`smic.simulate.prepare`, the one translati
 into core inputs, so run ``i`` of a sweep equals ``smic.simulate(cfg_i)`` bit for bit, for any
 thread count, chunking or backend.
 
-The metric definitions are in :data:`METRICS` and ``docs/sweeps.md``; :func:`metrics_from_result`
-computes the same numbers in Python from a recorded run.
+The metric columns are the table of :mod:`smic.analysis.definitions` expanded over the model's
+roles (``docs/sweeps.md`` lists it); :func:`smic.analyze` computes the same numbers in NumPy from
+a recorded run.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import json
 import math
 import os
 import time
-from types import MappingProxyType
-from typing import Any, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from ._jsonutil import json_default as _json_default
 
 from . import _core
-from . import metrics as _m
+from .analysis import (MetricParams, metric_channel_indices, metric_names, metric_units,
+                       role_channels)
 from .config import Config, to_toml
 from .exceptions import ConfigError
 from .models import get_model
 from .simulate import prepare
 
-__all__ = ["sweep", "METRICS", "metrics_from_result", "metric_channels", "metric_units",
-           "to_parquet",
-           "read_parquet", "load_sweep", "plot_sweep"]
-
-#: metric name -> definition (units in :func:`metric_units`); order = the C++ output order
-METRICS = MappingProxyType({
-    "t_contact": "time of the first sample with F_n > 0 (NaN: no contact)",
-    "F_final": "mean F_n over the samples with t >= t_end - 1 s",
-    "F_error": "F_final - F_d",
-    "F_error_rms": "RMS of F_n - F_d over the samples with t >= t_contact",
-    "F_peak": "max F_n over all samples",
-    "F_settling_time": "last exit of F_n from the band |F_n - F_d| <= 5 % F_d (interpolated) "
-                       "minus t_contact; 0: never outside, inf: outside at the end",
-    "pos_error_final": "|p_e - p_e,d| at the last sample (end-effector position rows)",
-    "pos_error_rms": "RMS of |p_e - p_e,d| over all samples",
-    "vibration_peak": "max over t >= t_contact of |y - y_eq|, y_eq = y(0) - F_n n_y / k",
-    "vibration_peak_time": "time of vibration_peak",
-    "vibration_settling_time": "last exit of |y - y_eq| from the 0.15 mm band minus t_contact",
-    "control_effort": "trapezoidal integral over the samples of sum_j u_j^2",
-    "control_variation": "total variation sum_i sum_j |u_j(t_i) - u_j(t_i-1)| (chattering)",
-    "s_max": "max over samples and rows of |s_c|",
-})
-if tuple(METRICS) != tuple(_core.METRIC_NAMES):  # pragma: no cover - build consistency
-    raise ImportError(f"smic._core metrics {_core.METRIC_NAMES} do not match smic.sweep's "
-                      f"{tuple(METRICS)}; rebuild smic")
+__all__ = ["sweep", "to_parquet", "read_parquet", "load_sweep", "plot_sweep"]
 
 _STATUS = {0: "ok", 1: "non-finite state", 2: "state bound exceeded",
            3: "generated function error", 4: "ill-conditioned task Jacobian",
@@ -67,150 +45,6 @@ _PREPARE_ERROR = -2  # status code of a point whose inputs could not be computed
 _STATUS[_CONFIG_ERROR] = "config error"
 _STATUS[_PREPARE_ERROR] = "prepare error"
 _MAX_CHUNK = 1024
-
-
-# ----------------------------------------------------------------------------------------------
-# channels and metric parameters (names from the manifest; indices go to C++)
-
-
-def metric_channels(model) -> dict[str, Any]:
-    """Channel names the metrics read, from the model manifest.
-
-    Parameters
-    ----------
-    model : smic.Model
-
-    Returns
-    -------
-    dict
-        ``force`` (``"f.contact"``), ``vib`` (``"q.<first flexible coordinate>"`` or None),
-        ``pos``/``pos_ref`` (end-effector axes ``ee.<a>`` paired with the reference ``xd.<i>``
-        of the task row named ``<a>_e``; all task errors ``e.<i>`` against nothing if no row
-        matches), ``u`` (``u.<slow coordinate>``), ``s`` (``s.<i>``), ``n_axis`` (index of the
-        end-effector axis along the flexible coordinate, or None).
-    """
-    ch = model.channels
-    pos, ref = [], []
-    for i, row in enumerate(model.task_rows):
-        if row.endswith("_e") and row[:-2] in model.ee_axes:
-            pos.append(f"ee.{row[:-2]}")
-            ref.append(f"xd.{i}")
-    out = {
-        "force": "f.contact" if "f.contact" in ch else None,
-        "vib": f"q.{model.flexible[0]}" if model.flexible else None,
-        "pos": pos,
-        "pos_ref": ref,
-        "u": [c for c in ch if c.startswith("u.")],
-        "s": [c for c in ch if c.startswith("s.")],
-        "n_axis": (model.ee_axes.index(model.flexible[0])
-                   if model.flexible and model.flexible[0] in model.ee_axes else None),
-    }
-    for key in ("force", "vib"):
-        if out[key] is not None and out[key] not in ch:
-            out[key] = None
-    return out
-
-
-def _channel_indices(model, names) -> dict[str, Any]:
-    idx = {c: i for i, c in enumerate(model.channels)}
-    return {"force": idx[names["force"]] if names["force"] else -1,
-            "vib": idx[names["vib"]] if names["vib"] else -1,
-            "pos": [idx[c] for c in names["pos"]], "pos_ref": [idx[c] for c in names["pos_ref"]],
-            "u": [idx[c] for c in names["u"]], "s": [idx[c] for c in names["s"]]}
-
-
-def _metric_params(meta: Mapping, n_axis) -> dict[str, float]:
-    """Per-run constants of the metrics, from ``RunInputs.meta`` (as metrics.py reads them)."""
-    y_st = meta.get("y_st", 0.0)
-    y_st = float(y_st[0] if isinstance(y_st, (list, tuple)) else y_st)
-    normal = meta.get("normal", ())
-    n_y = float(normal[n_axis]) if n_axis is not None and n_axis < len(normal) else 0.0
-    return {"F_d": float(meta.get("F_d", 0.0)), "y_ref": y_st, "n_y": n_y,
-            "k": float(meta.get("k", math.nan)), "force_band": _m._BAND,
-            "vib_band": _m._VIB_BAND, "tail": 1.0, "tol": _m._TOL}
-
-
-def metric_units(model) -> dict[str, str]:
-    """Unit of every metric of :data:`METRICS` for ``model`` (from the manifest's channel units)."""
-    unit = dict(zip(model.channels, model.channel_units))
-    names = metric_channels(model)
-    uu = sorted({unit[c] for c in names["u"]})
-    su = sorted({unit[c] for c in names["s"]})
-    f = unit.get(names["force"] or "", "N")
-    y = unit.get(names["vib"] or "", "m")
-    p = unit.get(names["pos"][0], "m") if names["pos"] else "m"
-    effort = (f"{uu[0]}^2*s" if len(uu) == 1 else
-              "sum of (" + ", ".join(f"[{u}]" for u in uu) + ")^2*s")
-    return {"t_contact": "s", "F_final": f, "F_error": f, "F_error_rms": f, "F_peak": f,
-            "F_settling_time": "s", "pos_error_final": p, "pos_error_rms": p,
-            "vibration_peak": y, "vibration_peak_time": "s", "vibration_settling_time": "s",
-            "control_effort": effort,
-            "control_variation": uu[0] if len(uu) == 1 else ", ".join(uu),
-            "s_max": su[0] if len(su) == 1 else ", ".join(su)}
-
-
-def metrics_from_result(r, complete: bool | None = None) -> dict[str, float]:
-    """The sweep metrics computed in Python (NumPy) from a recorded run.
-
-    The reference implementation of what the C++ batch runner computes online; with
-    ``sim.record_every`` unchanged, ``smic.sweep`` and this function see the same samples.
-
-    Parameters
-    ----------
-    r : SimResult
-        A run of :func:`smic.simulate` (``r.time`` (nt,) [s], channels, ``r.meta``).
-    complete : bool, optional
-        Whether the run reached its end (default ``r.success``); if not, the metrics that need
-        the end of the run (``F_final``, ``F_error``, ``pos_error_final``, the settling times)
-        are NaN, as in a sweep.
-
-    Returns
-    -------
-    dict
-        ``{name: value}`` for every name of :data:`METRICS`, SI units.
-    """
-    model = get_model(r.meta["model"])
-    names = metric_channels(model)
-    mp = _metric_params(r.meta, names["n_axis"])
-    complete = r.success if complete is None else complete
-    t = np.asarray(r.time, dtype=float)
-    nan = math.nan
-    out = dict.fromkeys(METRICS, nan)
-    if t.size == 0:
-        return out
-    f = r[names["force"]] if names["force"] else np.zeros_like(t)
-    t_c = _m.contact_time(t, f)
-    after = t >= t_c - _m._TOL if not math.isnan(t_c) else np.zeros(t.shape, bool)
-    fe = f - mp["F_d"]
-    out["t_contact"] = t_c
-    out["F_peak"] = float(np.max(f))
-    out["F_error_rms"] = float(np.sqrt(np.mean(fe[after] ** 2))) if after.any() else nan
-    ep = np.stack([r[a] - r[b] for a, b in zip(names["pos"], names["pos_ref"])]) \
-        if names["pos"] else np.zeros((0, t.size))
-    out["pos_error_rms"] = float(np.sqrt(np.mean(np.sum(ep ** 2, axis=0))))
-    dev = None
-    if names["vib"]:
-        y_eq = mp["y_ref"] - f * mp["n_y"] / mp["k"]
-        dev = r[names["vib"]] - y_eq
-        if after.any():
-            adev = np.abs(dev)
-            i = np.flatnonzero(after)[np.argmax(adev[after])]
-            out["vibration_peak"], out["vibration_peak_time"] = float(adev[i]), float(t[i])
-    u = np.stack([r[c] for c in names["u"]]) if names["u"] else np.zeros((0, t.size))
-    out["control_effort"] = float(np.trapezoid(np.sum(u ** 2, axis=0), t))
-    out["control_variation"] = float(np.sum(np.abs(np.diff(u, axis=1))))
-    out["s_max"] = float(np.max(np.abs(np.stack([r[c] for c in names["s"]])))) \
-        if names["s"] else nan
-    if complete:
-        tail = t >= t[-1] - mp["tail"] - _m._TOL
-        out["F_final"] = float(np.mean(f[tail]))
-        out["F_error"] = out["F_final"] - mp["F_d"]
-        out["pos_error_final"] = (float(math.hypot(*ep[:, -1])) if ep.shape[0] == 2
-                                  else float(np.sqrt(np.sum(ep[:, -1] ** 2))))
-        out["F_settling_time"] = _m.force_settling_time(t, f, mp["F_d"], t_c)
-        if dev is not None:
-            out["vibration_settling_time"] = _m.vibration_settling_time(t, dev, t_c)
-    return out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -420,8 +254,8 @@ def _check_paths(base: Config, design: _Design) -> None:
 class _Raw:
     """Per-run outputs of a sweep (columns), filled chunk by chunk."""
 
-    def __init__(self, n, want_traj):
-        self.metrics = np.full((n, len(METRICS)), np.nan)
+    def __init__(self, n, n_metrics, want_traj):
+        self.metrics = np.full((n, n_metrics), np.nan)
         self.status = np.full(n, _core.RUN_CANCELLED, dtype=np.int64)
         self.nstep = np.zeros(n, dtype=np.int64)
         self.fail_step = np.full(n, -1, dtype=np.int64)
@@ -499,11 +333,10 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
     """
     model = get_model(base.model)
     core_model = _core.get_model(base.model)
-    names = metric_channels(model)
-    channels = _channel_indices(model, names)
+    channels = metric_channel_indices(model)
     builder = _Builder(base)
     n = len(indices)
-    raw = _Raw(n, traj_every > 0)
+    raw = _Raw(n, len(metric_names(model)), traj_every > 0)
     keep_cfg = traj_every > 0
     running = None  # (job, entries)
     done_before = [0]
@@ -540,7 +373,7 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
                     raw.message[pos] = f"{type(exc).__name__}: {exc}"
                     done_before[0] += 1
                     continue
-                job.add(run.core_kwargs(), _metric_params(run.meta, names["n_axis"]))
+                job.add(run.core_kwargs(), MetricParams.of(cfg, model).core())
                 entries.append((pos, cfg if keep_cfg else None, run.meta if keep_cfg else None))
             if running is not None:
                 finish(running)
@@ -618,7 +451,7 @@ def _run_dask(base: Config, design: _Design, *, client, threads, chunk_size, tra
         pts = [[p[c] for c in design.columns] for p in map(design.point, range(a, b))]
         fut = client.submit(_dask_task, base_dict, pts, list(design.columns), opts, pure=False)
         futures[fut.key] = (fut, a, b)
-    raw = _Raw(n, traj_every > 0)
+    raw = _Raw(n, len(metric_names(m)), traj_every > 0)
     try:
         for fut, part in distributed.as_completed([f for f, _, _ in futures.values()],
                                                    with_results=True):
@@ -693,7 +526,9 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     seed : int, optional
         Seed of the draws; ``None`` draws a fresh one.  Always recorded in ``df.attrs["seed"]``.
     metrics : list of str, optional
-        Metric columns to return (default: all of :data:`METRICS`; all are computed, online).
+        Metric columns to return (default: all of :func:`smic.analysis.metric_names` of the
+        model, e.g. ``error_rms.x_e``, ``F_final``, ``deflection_peak.y``; all are computed,
+        online).
     threads : int, optional
         C++ worker threads (default: the CPUs available).  With ``backend="dask"``: threads per
         chunk on a worker (default 1: Dask's worker threads provide the parallelism).
@@ -764,17 +599,19 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
         design = _points_design(points)
     else:
         design = _sample_design(ranges, samples, sampling, seed)
+    model = get_model(config.model)
+    names = metric_names(model)
     if metrics is None:
-        metrics = list(METRICS)
+        metrics = list(names)
     else:
         if isinstance(metrics, str):
             metrics = [metrics]
         for name in metrics:
-            if name not in METRICS:
-                close = difflib.get_close_matches(str(name), list(METRICS), n=1)
-                raise ConfigError(f"metrics: unknown metric {name!r}"
+            if name not in names:
+                close = difflib.get_close_matches(str(name), names, n=1)
+                raise ConfigError(f"metrics: unknown metric {name!r} of model {model.name!r}"
                                   + (f"; did you mean {close[0]!r}?" if close else "")
-                                  + f"; available: {', '.join(METRICS)}")
+                                  + f"; available: {', '.join(names)}")
         metrics = list(dict.fromkeys(metrics))
     if backend not in ("threads", "dask"):
         raise ConfigError(f"backend = {backend!r}: must be 'threads' or 'dask'")
@@ -814,9 +651,8 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
             bar.close()
     wall = time.perf_counter() - t0
 
-    model = get_model(config.model)
     df = pd.DataFrame({c: design.column(k) for k, c in enumerate(design.columns)})
-    for k, name in enumerate(METRICS):
+    for k, name in enumerate(names):
         if name in metrics:
             df[name] = raw.metrics[:, k]
     df["status"] = [_STATUS.get(int(s), f"status {int(s)}") for s in raw.status]
@@ -841,7 +677,8 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
         "seed": seed,
         "metrics": list(metrics),
         "units": {m: units[m] for m in metrics},
-        "channels": {k: v for k, v in metric_channels(model).items() if k != "n_axis"},
+        "channels": {k: (list(v) if isinstance(v, tuple) else v)
+                     for k, v in dataclasses.asdict(role_channels(model)).items()},
         "backend": backend,
         "threads": nthreads,
         "n_runs": int(design.n),
@@ -1014,7 +851,7 @@ def plot_sweep(df, out, metrics=None) -> list:
     out.mkdir(parents=True, exist_ok=True)
     swept = list(df.attrs.get("swept", []))
     units = df.attrs.get("units", {})
-    metrics = [m for m in (metrics or METRICS) if m in df.columns]
+    metrics = [m for m in (metrics or df.attrs.get("metrics", [])) if m in df.columns]
     ok = df["status"] == "ok"
     files = []
     grid2 = (df.attrs.get("design") == "grid" and len(swept) == 2)
@@ -1081,8 +918,6 @@ def plot_sweep(df, out, metrics=None) -> list:
 
 
 # convenience: smic.sweep is this function; its helpers are reachable from it as well
-sweep.METRICS = METRICS
-sweep.metrics_from_result = metrics_from_result
 sweep.to_parquet = to_parquet
 sweep.read_parquet = read_parquet
 sweep.load_sweep = load_sweep

@@ -43,7 +43,7 @@ struct RunOutput {
   double fail_time = 0.0;         ///< time of the failed state [s]
   int fail_index = -1;            ///< failed state component, -1 if none
   double fail_value = 0.0;        ///< its value
-  std::array<double, kNumMetrics> metrics{};  ///< see `Metric`
+  std::vector<double> metrics;    ///< MetricChannels::size() values, see `MetricKind`
   std::vector<double> traj_t;     ///< trajectory times (empty unless requested)
   std::vector<double> traj;       ///< trajectory rows [x, aux], row-major
 };
@@ -83,6 +83,7 @@ class BatchJob {
   const std::vector<RunOutput>& outputs() const { return out_; }
   std::vector<RunOutput>& outputs() { return out_; }
   const Model& model() const { return model_; }
+  const MetricChannels& channels() const { return channels_; }
 
  private:
   void work();  // one worker task: runs until no run is left or cancelled
