@@ -1,9 +1,7 @@
-"""Batch sweeps: bitwise equality with single runs for any threads/chunking, online metrics vs
-the Python metrics, designs, failure isolation, interruption, Parquet, CLI and the Dask path."""
+"""Batch sweeps: bitwise equality with single runs for any threads/chunking, designs, failure isolation, interruption, Parquet, CLI and the Dask path."""
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import subprocess
@@ -15,8 +13,8 @@ import numpy as np
 import pytest
 
 import smic
-from smic import ConfigError, metrics as M
-from smic.sweep import METRICS, metrics_from_result, read_parquet, to_parquet
+from smic import ConfigError
+from smic.sweep import read_parquet, to_parquet
 
 pd = pytest.importorskip("pandas")
 
@@ -49,7 +47,8 @@ for _p in MIXED:
 
 
 def _metric_frame(df):
-    return df[list(METRICS) + ["status", "steps", "fail_step", "fail_time", "message"]]
+    # the online metrics against smic.analyze: tests/analysis/test_analyze.py
+    return df[list(df.attrs["metrics"]) + ["status", "steps", "fail_step", "fail_time", "message"]]
 
 
 def test_batch_run_equals_single_run_bitwise_for_any_threads_and_chunking(short_cfg):
@@ -91,42 +90,6 @@ def test_decimated_trajectories_are_every_nth_sample(short_cfg):
     r = smic.simulate(short_cfg.replace(MIXED[0]))
     np.testing.assert_array_equal(traj[0].data, r.data[::4])
     np.testing.assert_array_equal(traj[0].time, r.time[::4])
-
-
-@pytest.mark.parametrize("name", ["model1-wall", "model1-roof"])
-def test_online_metrics_equal_python_metrics_of_the_recorded_run(name):
-    cfg = smic.scenario(name).replace({"sim.t_final": 6.0})
-    pts = [{"controller.phi": 0.05}, {"controller.phi": 0.01}]
-    df = smic.sweep(cfg, points=pts, threads=2, progress=False)
-    for i, p in enumerate(pts):
-        r = smic.simulate(cfg.replace(p))
-        py = metrics_from_result(r)
-        for k in METRICS:
-            np.testing.assert_allclose(df[k][i], py[k], rtol=1e-12, atol=1e-14, err_msg=k)
-        # the same definitions as smic.metrics.summary where they overlap
-        s = M.summary(r)
-        for k in ("t_contact", "F_peak", "F_settling_time", "vibration_peak",
-                  "vibration_peak_time", "vibration_settling_time"):
-            assert df[k][i] == s[k], k  # same samples, same operations: exact
-        for k in ("F_final", "F_error", "pos_error_final"):
-            np.testing.assert_allclose(df[k][i], s[k], rtol=1e-12, atol=1e-14, err_msg=k)
-        assert 3.9 < df["t_contact"][i] < 4.2 and df["F_settling_time"][i] > 0
-        assert df["vibration_peak"][i] > 0 and df["control_effort"][i] > 0
-
-
-def test_metrics_of_a_failed_run_cover_the_samples_before_the_failure():
-    cfg = smic.scenario("model1-wall").replace({"sim.t_final": 1.0, "sim.dt": 0.005,
-                                                "sim.record_every": 1})
-    df = smic.sweep(cfg, points=[{"plant.k": 2e6}], threads=1, progress=False)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        r = smic.simulate(cfg, {"plant.k": 2e6}, on_error="return")
-    assert not r.success and df["status"][0] == r.status
-    py = metrics_from_result(r)
-    for k in METRICS:
-        np.testing.assert_allclose(df[k][0], py[k], rtol=1e-12, atol=1e-14, err_msg=k)
-    assert math.isnan(df["F_final"][0]) and math.isnan(df["pos_error_final"][0])
-    assert np.isfinite(df["pos_error_rms"][0])
 
 
 def test_point_configs_equal_config_replace(short_cfg):
@@ -287,7 +250,7 @@ def test_parquet_keeps_provenance(tmp_path, short_cfg):
 def test_cli_sweep_writes_parquet_and_plots(tmp_path):
     spec = tmp_path / "sweep.toml"
     spec.write_text('scenario = "model1-wall"\n[sim]\nt_final = 0.05\n'
-                    '[sweep]\nthreads = 2\nmetrics = ["pos_error_rms", "control_effort"]\n'
+                    '[sweep]\nthreads = 2\nmetrics = ["error_rms.x_e", "control_effort"]\n'
                     '[sweep.grid]\n"controller.k_s" = [0.5, 1.0]\n'
                     'controller.phi = [0.02, 0.05, 0.1]\n')
     out = tmp_path / "out"
@@ -298,7 +261,7 @@ def test_cli_sweep_writes_parquet_and_plots(tmp_path):
     assert len(df) == 6 and df["success"].all()
     assert df.attrs["swept"] == ["controller.k_s", "controller.phi"]
     assert sorted(f.name for f in out.glob("*.png")) == ["sweep_control_effort.png",
-                                                         "sweep_pos_error_rms.png"]
+                                                         "sweep_error_rms.x_e.png"]
     assert "6 runs" in p.stdout
     # a bad spec is a clear error
     spec.write_text('scenario = "model1-wall"\n[sweep]\ngird = {}\n')

@@ -38,7 +38,8 @@ import numpy as np
 import smic
 from smic import _core
 from smic.simulate import prepare
-from smic.sweep import _Builder, _channel_indices, _metric_params, metric_channels
+from smic.analysis import MetricParams, metric_channel_indices
+from smic.sweep import _Builder
 
 
 def _load() -> str:
@@ -65,15 +66,16 @@ def _best(fn, repeat):
 
 
 def _prepared(cfg, points):
+    """(run inputs, metric constants of the batch runner) of every point."""
     b = _Builder(cfg)
-    return [prepare(b.build(p)) for p in points]
+    model = smic.get_model(cfg.model)
+    return [(prepare(c), MetricParams.of(c, model).core()) for c in map(b.build, points)]
 
 
 def _runner(model, runs, threads):
-    names = metric_channels(smic.get_model(model))
-    job = _core.BatchJob(_core.get_model(model), _channel_indices(smic.get_model(model), names))
-    for r in runs:
-        job.add(r.core_kwargs(), _metric_params(r.meta, names["n_axis"]))
+    job = _core.BatchJob(_core.get_model(model), metric_channel_indices(smic.get_model(model)))
+    for r, metric in runs:
+        job.add(r.core_kwargs(), metric)
     job.start(threads)
     job.wait()
     return job
@@ -165,13 +167,12 @@ def main(argv=None) -> int:
     tb = _best(lambda: [b.build(p) for p in points], a.repeat)[0]
     cfgs = [b.build(p) for p in points]
     tp = _best(lambda: [prepare(c) for c in cfgs], a.repeat)[0]
-    names = metric_channels(smic.get_model("model1"))
-    chans = _channel_indices(smic.get_model("model1"), names)
+    chans = metric_channel_indices(smic.get_model("model1"))
 
     def add_only():
         job = _core.BatchJob(_core.get_model("model1"), chans)
-        for r in runs:
-            job.add(r.core_kwargs(), _metric_params(r.meta, names["n_axis"]))
+        for r, metric in runs:
+            job.add(r.core_kwargs(), metric)
         return job
 
     ta = _best(add_only, a.repeat)[0]

@@ -100,11 +100,12 @@ def test_sweep_equals_analyze_user_model_z_th(zth_config):
     df, (py,) = _compare_sweep_with_analyze(zth_config, [{"controller.k_s": 2.0}])
     for c in ("z_b", "th_b"):
         assert math.isfinite(py[f"deflection_peak.{c}"]) and py[f"deflection_peak.{c}"] > 0
-        assert math.isfinite(py[f"deflection_settling_time.{c}"])
+        assert not math.isnan(py[f"deflection_settling_time.{c}"])  # defined: contact made
     for row in ("x_e", "y_e", "pitch_e", "x_b"):
         assert math.isfinite(py[f"error_final.{row}"]) and math.isfinite(py[f"error_max.{row}"])
     assert 2.5 < py["t_contact"] < 3.5 and py["F_final"] > 1.0
-    assert math.isfinite(py["F_settling_time"]) and py["contact_lost_time"] >= 0.0
+    # the tutorial's pitch-drift force deficit (docs/user-models.md): still outside at the end
+    assert not math.isnan(py["F_settling_time"]) and py["contact_lost_time"] >= 0.0
     units = df.attrs["units"]
     assert units["deflection_peak.z_b"] == "m" and units["deflection_peak.th_b"] == "rad"
     assert units["error_final.pitch_e"] == "rad" and units["u_peak.theta1"] == "N*m"
@@ -151,6 +152,19 @@ A = 1e-3            # m, deflection amplitude after contact (band 1.5e-4 m)
 L = 1.0             # s, its linear decay
 
 
+#: the signals of _synthetic by (prefix.member) -> channel role of Model.channel
+ROLE_OF_PREFIX = {"q": "coordinate", "qs": "quasi_static", "e": "error", "u": "input",
+                  "s": "sliding"}
+
+
+def _channel(model, key):
+    """The model's channel of a signal key such as "qs.y" or "f.contact" (looked up by role)."""
+    if key == "f.contact":
+        return model.channel("contact_force")
+    prefix, member = key.split(".", 1)
+    return model.channel(ROLE_OF_PREFIX[prefix], member)
+
+
 def _synthetic(mutate=None):
     """A model-1 SimResult with designed signals and its closed-form metrics."""
     cfg = smic.scenario("model1-wall").replace({"sim.dt": 2e-4, "sim.record_every": 5,
@@ -160,9 +174,10 @@ def _synthetic(mutate=None):
     data = np.zeros((t.size, len(model.channels)))
     col = {c: i for i, c in enumerate(model.channels)}
     F_d = float(np.linalg.norm(cfg.task.F_d))
-    # force: none before T_C; 1.5 F_d falling linearly to F_d at 1.5 s; a dip to 0 on [2, 2.2)
+    # force: none before T_C; 1.5 F_d falling linearly to F_d at 1.5 s; a dip to 0 on
+    # [1.7, 1.9), before the tail window of F_final (the last second)
     f = np.where(t < T_C - 1e-12, 0.0, np.where(t < 1.5, F_d * (1.5 - (t - T_C)), F_d))
-    dip = (t >= 2.0 - 1e-12) & (t < 2.2 - 1e-12)
+    dip = (t >= 1.7 - 1e-12) & (t < 1.9 - 1e-12)
     f[dip] = 0.0
     # deflection: 2A sin before contact (ignored: t0 = t_c), -A (1 - (t - t_c) / L) after
     d = np.where(t < T_C - 1e-12, 2 * A * np.sin(7 * t),
@@ -179,8 +194,8 @@ def _synthetic(mutate=None):
            "u.theta1": u_1, "s.y_e": s}
     if mutate:
         mutate(sig, t)
-    for c, v in sig.items():
-        data[:, col[c]] = v
+    for key, v in sig.items():
+        data[:, col[_channel(model, key)]] = v
     r = SimResult(t, data, model.channels, model.channel_units, True, "ok", "synthetic", cfg,
                   {"model": "model1"})
     n = t.size
@@ -188,8 +203,8 @@ def _synthetic(mutate=None):
     expected = {
         "t_contact": T_C,
         "F_final": F_d, "F_error": 0.0, "F_peak": 1.5 * F_d,
-        # the dip ends between its last sample (g = 0.95 F_d) and 2.2 s (g = -0.05 F_d)
-        "F_settling_time": (2.2 - H + H * 0.95) - T_C,
+        # the dip ends between its last sample (g = 0.95 F_d) and 1.9 s (g = -0.05 F_d)
+        "F_settling_time": (1.9 - H + H * 0.95) - T_C,
         "contact_lost_time": int(np.count_nonzero(dip)) * H,
         "deflection_peak.y": A, "deflection_peak_time.y": T_C,
         "deflection_settling_time.y": L * (1 - b / A),
