@@ -8,7 +8,7 @@ from ..exceptions import ConfigError
 from .values import _suggest
 
 #: the sections of a config, in document order
-SECTIONS = ("plant", "controller", "task", "environment", "sim")
+SECTIONS = ("plant", "controller", "task", "environment", "sim", "analysis")
 #: the top-level keys a config document may hold besides the sections
 TOP_LEVEL = ("model", "name", "figures", "criteria")
 
