@@ -72,6 +72,14 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..analysis.criteria import Criterion, evaluate, format_table, make, to_jsonable
+from ..analysis.signals import TOL as _TOL
+from ..analysis.signals import after_mask as _after_mask
+from ..analysis.signals import contact_time
+from ..analysis.signals import last_exit_time as _last_exit_time
+from ..analysis.signals import masked_max as _masked_max
+from ..analysis.signals import masked_mean as _masked_mean
+from ..analysis.signals import masked_min as _masked_min
+from ..analysis.signals import tail_mask as _tail_mask
 from .criteria import load_criteria
 
 __all__ = [
@@ -100,76 +108,13 @@ _DEFAULT_X_TARGET = 0.7  # m
 
 _BAND = 0.05  # relative force band for T_F
 _VIB_BAND = 0.15e-3  # m, base-vibration band (C1-7b)
-_TOL = 1e-9  # s, window end-point tolerance
 
 _WALL_NORMAL = (1.0, 0.0)
 _ROOF_NORMAL = (0.0, 1.0)
 
 
-def _masked_max(a: np.ndarray, mask: np.ndarray) -> float:
-    """Max of ``a[mask]``, NaN if the mask selects nothing."""
-    return float(np.max(a[mask])) if np.any(mask) else math.nan
-
-
-def _masked_min(a: np.ndarray, mask: np.ndarray) -> float:
-    """Min of ``a[mask]``, NaN if the mask selects nothing."""
-    return float(np.min(a[mask])) if np.any(mask) else math.nan
-
-
-def _masked_mean(a: np.ndarray, mask: np.ndarray) -> float:
-    """Mean of ``a[mask]``, NaN if the mask selects nothing."""
-    return float(np.mean(a[mask])) if np.any(mask) else math.nan
-
-
-def _tail_mask(t: np.ndarray, window: float = 1.0) -> np.ndarray:
-    """Samples in the last ``window`` seconds, ``t >= t_end - window``."""
-    return t >= t[-1] - window - _TOL
-
-
 def _window_mask(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
     return (t >= t0 - _TOL) & (t <= t1 + _TOL)
-
-
-def _after_mask(t: np.ndarray, t0: float) -> np.ndarray:
-    """``t >= t0``; all False for NaN ``t0``."""
-    if math.isnan(t0):
-        return np.zeros(t.shape, dtype=bool)
-    return t >= t0 - _TOL
-
-
-def _last_exit_time(t: np.ndarray, excess: np.ndarray, t0: float) -> float:
-    """Time after ``t0`` after which ``excess <= 0`` for good.
-
-    Parameters
-    ----------
-    t : ndarray, shape (nt,)
-        Time [s].
-    excess : ndarray, shape (nt,)
-        Band violation, ``|deviation| - band``; > 0 means outside the band.
-    t0 : float
-        Start time [s] (NaN gives NaN).
-
-    Returns
-    -------
-    float
-        ``t* - t0`` [s], where ``t*`` is the exit crossing after the last violating sample,
-        interpolated linearly between that sample and the next. 0 if no sample at or after
-        ``t0`` violates, +inf if the last sample violates.
-    """
-    if math.isnan(t0):
-        return math.nan
-    sel = np.flatnonzero(_after_mask(t, t0))
-    if sel.size == 0:
-        return math.nan
-    viol = np.flatnonzero(excess[sel] > 0.0)
-    if viol.size == 0:
-        return 0.0
-    i = sel[viol[-1]]
-    if i == t.size - 1:
-        return math.inf
-    g0, g1 = excess[i], excess[i + 1]  # g0 > 0 >= g1
-    t_star = t[i] + (t[i + 1] - t[i]) * g0 / (g0 - g1)
-    return float(max(t_star - t0, 0.0))
 
 
 def _gain_entry(meta: Mapping[str, Any], key: str, row: int, default: float) -> float:
@@ -245,26 +190,6 @@ class _Signals(_ChannelCache):
 
 # ----------------------------------------------------------------------------------------------
 # public scalar metrics
-
-
-def contact_time(t: np.ndarray, f: np.ndarray) -> float:
-    """First time the contact force is positive.
-
-    Parameters
-    ----------
-    t : array_like, shape (nt,)
-        Time [s].
-    f : array_like, shape (nt,)
-        Contact normal force F_n [N].
-
-    Returns
-    -------
-    float
-        t_c [s], the time of the first sample with ``f > 0``; NaN if there is none.
-    """
-    t = np.asarray(t, dtype=float)
-    idx = np.flatnonzero(np.asarray(f, dtype=float) > 0.0)
-    return float(t[idx[0]]) if idx.size else math.nan
 
 
 def force_settling_time(
