@@ -2,7 +2,7 @@
 
 (a) sweep columns == smic.analyze of smic.simulate of the same config (model 1, model 2, a user
 model with flexible coordinates z_b/th_b on springs k_z/k_th pressing on a wall); (b) model 1's
-deflection metrics == smic.metrics.summary's vibration metrics; (c) every metric against a
+deflection metrics == smic.paper.metrics_model1.summary's vibration metrics; (c) every metric against a
 closed form on a synthetic run, with mutated inputs that must change the answer; (d) NaN where
 documented for incomplete and contact-free runs; (e) bad [analysis] values."""
 
@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import smic
+from smic.paper import metrics_model1
 from smic import ConfigError
 from smic.analysis import METRIC_KINDS, metric_layout, metric_names, metric_units
 from smic.analysis.definitions import KINDS, check_core_kinds
@@ -130,7 +131,7 @@ def test_failed_run_sweep_equals_analyze():
 @pytest.mark.parametrize("name", ["model1-wall", "model1-roof"])
 def test_model1_deflection_equals_the_paper_vibration(name):
     r = smic.simulate(smic.scenario(name))
-    a, s = smic.analyze(r), smic.metrics.summary(r)
+    a, s = smic.analyze(r), metrics_model1.summary(r)
     np.testing.assert_allclose(a["deflection_peak.y"], s["vibration_peak"], rtol=1e-9)
     np.testing.assert_allclose(a["deflection_peak_time.y"], s["vibration_peak_time"], rtol=1e-9)
     np.testing.assert_allclose(a["deflection_settling_time.y"], s["vibration_settling_time"],
