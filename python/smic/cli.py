@@ -62,6 +62,7 @@ def cmd_list(args) -> int:
 def cmd_run(args) -> int:
     from . import metrics, plotting
     from .config import to_toml
+    from .paper import figures_model1
     from .simulate import simulate
 
     cfg = _load(args.target, args.gains)
@@ -96,7 +97,7 @@ def cmd_run(args) -> int:
         report["summary"] = s = metrics.summary(r)
         report["criteria"] = metrics.to_jsonable(crit)
         table, spec_ref = metrics.format_table(crit), "§2.7"
-        figs = plotting.plot_model1(r, out)
+        figs = figures_model1.plot_model1(r, out)
         report["figures"] = [str(p.name) for p in figs]
         rows = [("contact time t_c", s.get("t_contact"), "s"),
                 ("final contact force", s.get("F_final"), "N"),
@@ -108,13 +109,14 @@ def cmd_run(args) -> int:
     elif r.success and cfg.model == "model2":
         from math import degrees
 
-        from . import metrics_model2, plotting_model2
+        from . import metrics_model2
+        from .paper import figures_model2
 
         crit = metrics_model2.model2_metrics(r)
         report["summary"] = s = metrics_model2.model2_summary(r)
         report["criteria"] = metrics.to_jsonable(crit)
         table, spec_ref = metrics.format_table(crit), "§3.10"
-        figs = plotting_model2.plot_model2(r, out)
+        figs = figures_model2.plot_model2(r, out)
         report["figures"] = [str(p.name) for p in figs]
         rows = [("contact time t_c", s["t_contact"], "s"),
                 ("mean contact force, last 2 s", s["F_final"], "N"),
@@ -131,7 +133,7 @@ def cmd_run(args) -> int:
                 ("mean base speed after t_c + 1 s", s["base_speed_mean_after_contact"], "m/s")]
     elif r.success:  # a user model: the generic summary and channel figures
         report["summary"] = s = metrics.generic_summary(r)
-        figs = plotting.plot_generic(r, out)
+        figs = plotting.plot_run(r, out)
         report["figures"] = [str(p.name) for p in figs]
         rows = [("contact time t_c", s.get("t_contact"), "s"),
                 ("mean contact force, last 1 s", s.get("F_final"), "N"),

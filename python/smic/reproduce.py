@@ -172,7 +172,8 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
 
     ``quick`` shortens the scans (used by the tests); the full scans are the default.
     """
-    from . import __version__, metrics, plotting, studies
+    from . import __version__, metrics, studies
+    from .paper import figures_model1
     from .models import get_model
     from .scenarios import scenario
     from .simulate import simulate
@@ -191,14 +192,15 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
         r = simulate(scenario(name), {"sim.record_every": 1})
         results[name] = r
         add(f"{name} (spec §2.7)", metrics.model1_metrics(r))
-        figures += plotting.plot_model1(r, out)
+        figures += figures_model1.plot_model1(r, out)
         runs_meta[name] = dict(r.meta)
     add("model 1, both cases", metrics.cross_case_metrics(results["model1-wall"],
                                                           results["model1-roof"]))
     try:
-        from . import metrics_model2, plotting_model2
+        from . import metrics_model2
+        from .paper import figures_model2
     except ImportError:  # pragma: no cover - model 2 results module not available
-        metrics_model2 = plotting_model2 = None
+        metrics_model2 = figures_model2 = None
     for name in ("model2-wall", "model2-wall-paper-literal"):
         r = simulate(scenario(name), on_error="return")
         runs_meta[name] = dict(r.meta, success=r.success, message=r.message)
@@ -207,7 +209,7 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
             if name.endswith("paper-literal"):  # only its model properties are asserted (§3.6)
                 crit = [dataclass_replace(c, hard=False) for c in crit]
             add(f"{name} (spec §3.10)", crit)
-            figures += plotting_model2.plot_model2(r, out, prefix=name.replace("-", "_"))
+            figures += figures_model2.plot_model2(r, out, prefix=name.replace("-", "_"))
 
     # --- the studies -----------------------------------------------------------------------
     abl = studies.ablation()

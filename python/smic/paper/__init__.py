@@ -1,0 +1,1 @@
+"""What is specific to the paper: its scenarios, criteria, figure layouts and studies."""
