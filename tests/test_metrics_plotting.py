@@ -464,15 +464,21 @@ def _png_size(path: Path):
     return struct.unpack(">II", head[16:24])
 
 
-@pytest.mark.parametrize("maker", [make_wall, make_roof, lambda: make_wall(t0=100.0)])
-def test_plot_model1_writes_pngs(tmp_path, maker):
-    paths = plotting.plot_model1(maker(), tmp_path / "figs")
+@pytest.mark.parametrize("scenario, overrides", [("model1-wall", {}), ("model1-roof", {}),
+                                                ("model1-wall", {"sim.t_final": 2.0})],
+                         ids=["wall", "roof", "no-contact"])
+def test_plot_model1_writes_pngs(tmp_path, scenario, overrides):
+    import smic
+    from smic.paper.figures_model1 import plot_model1
+
+    r = smic.simulate(smic.scenario(scenario), overrides)
+    paths = plot_model1(r, tmp_path / "figs")
     assert len(paths) == 9 and len(set(paths)) == 9
     suffixes = ["ee_x", "ee_y", "base_x", "force", "vibration", "joints", "base_force",
                 "torques", "overview"]
     for p, suf in zip(paths, suffixes):
         assert p.exists() and p.stat().st_size > 10_000, p
-        assert p.name.endswith(f"_{suf}.png")
+        assert p.name == f"{scenario.replace('-', '_')}_{suf}.png"
     assert _png_size(paths[3]) == (960, 510)  # 6.4 x 3.4 in at 150 dpi
     assert _png_size(paths[-1]) == (1500, 1800)  # 10 x 12 in at 150 dpi
 
@@ -491,20 +497,20 @@ def test_plot_channels(tmp_path):
 
 
 def test_channel_units():
-    assert plotting._unit("q.theta1") == "rad"
-    assert plotting._unit("qd.x") == "m/s"
-    assert plotting._unit("u.theta2") == "N·m"
-    assert plotting._unit("u.x") == "N"
-    assert plotting._unit("s.1") == "m/s"
-    assert plotting._unit("q.y", {"q.y": "mm"}) == "mm"
+    units = plotting.channels.channel_units
+    r = make_wall()
+    assert units(r) == {}  # no units: labels carry the channel name alone
+    r.units = tuple(f"unit of {c}" for c in r.channels)  # parallel to r.channels
+    assert units(r)["q.theta1"] == "unit of q.theta1"
+    r.units = {"q.y": "mm"}
+    assert units(r) == {"q.y": "mm"}
 
 
 def test_plotting_needs_no_pyplot(tmp_path):
     """Importing plotting loads no matplotlib; plotting never loads pyplot."""
     code = f"""
 import importlib.util, sys
-spec = importlib.util.spec_from_file_location("p", {str(SRC / "plotting.py")!r})
-m = importlib.util.module_from_spec(spec); sys.modules["p"] = m; spec.loader.exec_module(m)
+import smic.plotting as m
 assert "matplotlib" not in sys.modules, "matplotlib imported at module import"
 import numpy as np
 class R:

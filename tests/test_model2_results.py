@@ -28,7 +28,7 @@ import pytest
 
 import smic
 from smic import metrics_model2 as m2
-from smic import plotting_model2 as p2
+from smic.paper import figures_model2 as p2
 
 HARD_IDS = ("M2-1", "M2-2a", "M2-2b", "M2-2c", "M2-3", "M2-4a", "M2-4b", "M2-5a", "M2-5b",
             "M2-5c", "M2-5d", "M2-6a", "M2-6b", "M2-6c", "M2-9a", "M2-9b")
@@ -366,11 +366,12 @@ def _png_size(path):
 SUFFIXES = ("base", "arm", "ee", "force", "path3d", "torques", "overview")
 
 
-@pytest.mark.parametrize("kw, prefix", [({}, None), ({"no_contact": True}, "nc")],
+@pytest.mark.parametrize("overrides, prefix", [({}, None), ({"sim.t_final": 2.0}, "nc")],
                          ids=["contact", "no-contact"])
-def test_plot_model2_writes_pngs(tmp_path, kw, prefix):
+def test_plot_model2_writes_pngs(tmp_path, overrides, prefix):
     # coarse sampling keeps the drawing fast; the figures do not depend on it
-    paths = p2.plot_model2(make(h=0.01, **kw), tmp_path / "figs", prefix=prefix, dpi=50)
+    r = smic.simulate(smic.scenario("model2-wall"), {"sim.record_every": 50, **overrides})
+    paths = p2.plot_model2(r, tmp_path / "figs", prefix=prefix, dpi=50)
     assert [p.name for p in paths] == [f"{prefix or 'model2_wall'}_{s}.png" for s in SUFFIXES]
     for p in paths:
         assert p.parent == tmp_path / "figs" and p.stat().st_size > 5_000, p
@@ -383,10 +384,10 @@ def test_plot_model2_needs_no_pyplot(tmp_path):
     code = f"""
 import sys
 sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})
-import smic.plotting_model2 as p2
+import smic, smic.paper.figures_model2 as p2
 assert "matplotlib" not in sys.modules, "matplotlib imported at module import"
-from test_model2_results import make
-p2.plot_model2(make(h=0.02), {str(tmp_path)!r}, dpi=30)
+r = smic.simulate(smic.scenario("model2-wall"), {{"sim.t_final": 0.5, "sim.record_every": 50}})
+p2.plot_model2(r, {str(tmp_path)!r}, dpi=30)
 assert "matplotlib.pyplot" not in sys.modules, "pyplot was imported"
 print("ok")
 """

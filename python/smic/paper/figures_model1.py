@@ -100,7 +100,8 @@ def _panel_fx(ax, v: _View) -> None:
 
 
 def _panel_torque(ax, v: _View, j: int) -> None:
-    roles.panel_input(ax, v, _JOINTS[j], symbol=f"$\\tau_{j + 1}$", style=(st.SIM if j == 0 else _SIM2))
+    roles.panel_input(ax, v, _JOINTS[j], symbol=f"$\\tau_{j + 1}$",
+                      style=st.SIM if j == 0 else _SIM2)
     ax.set_title(f"Joint {j + 1} torque")
 
 
