@@ -213,3 +213,20 @@ def test_plot_run_writes_png_and_pdf(run, tmp_path):
         assert p.read_bytes().startswith(magic[p.suffix]), p
     with pytest.raises(ValueError, match="svg"):
         plot_run(run, tmp_path / "bad", formats=("svg",))
+
+
+def test_library_names_no_builtin_model_or_its_channels():
+    """smic.plotting knows roles only: no built-in model's name, nor a channel name that is
+    particular to one (channels every model records, like the contact force, are roles)."""
+    models = [smic.get_model(n) for n in smic.list_models()]
+    builtins = [m for m in models if m.builtin]
+    shared = set.intersection(*(set(m.channels) for m in models))
+    names = ({m.name for m in builtins}
+             | {n for m in builtins for n in m.channels + m.task_rows + m.coordinates} - shared)
+    src = ROOT / "python" / "smic" / "plotting"
+    found = {(p.name, n) for p in src.glob("*.py") for n in names
+             if f'"{n}"' in p.read_text() or f"'{n}'" in p.read_text()}
+    assert not found, found
+    # the scan finds a name where one is written
+    paper = (ROOT / "python" / "smic" / "paper" / "figures_model1.py").read_text()
+    assert any(f'"{n}"' in paper for n in names)
