@@ -1,4 +1,7 @@
-"""Any channels of a result against time, one panel each (no knowledge of roles or models)."""
+"""Any channels of a result against time, one panel each.
+
+No roles here; the contact time is marked when the result names its model (its config).
+"""
 
 from __future__ import annotations
 
