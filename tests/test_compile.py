@@ -331,11 +331,13 @@ def test_the_tutorial_runs_as_documented(tmp_path):
 
     out = tmp_path / "arm3"
     assert main(["run", str(EXAMPLES / "arm3_wall.toml"), "--out", str(out)]) == 0
-    s = json.loads((out / "summary.json").read_text())["summary"]
-    assert s["model"] == "arm3"
+    report = json.loads((out / "summary.json").read_text())
+    s = report["summary"]
+    assert report["model"] == "arm3" and report["units"]["error_final.pitch_e"] == "rad"
     assert s["t_contact"] == pytest.approx(2.993, abs=2e-3)
     assert s["F_final"] == pytest.approx(1.636, abs=2e-3)  # the pitch-drift deficit explained there
-    assert s["task_error_final"][1] < 1e-3 and s["task_error_final"][2] < 1e-5
+    assert abs(s["error_final.y_e"]) < 1e-3 and abs(s["error_final.pitch_e"]) < 1e-5
+    assert s["deflection_peak.y_b"] > 0 and s["deflection_peak.phi_b"] > 0
     r = smic.simulate(smic.load_config(EXAMPLES / "arm3_wall.toml"), {"plant.k_phi": 4000.0})
     assert r["f.contact"][-200:].mean() == pytest.approx(1.962, abs=2e-3)
     assert r["f.contact"][-200:].min() > 0  # contact held to the end

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -104,3 +105,28 @@ def test_toml_with_base_scenario(tmp_path):
     p.write_text('scenario = "model1-roof"\n[plant\n')
     with pytest.raises(ConfigError, match="not valid TOML"):
         smic.load_config(p)
+
+
+def test_documented_user_model_defaults(tmp_path):
+    """docs/user-models.md's table of defaults is what a config naming only a model gets."""
+    import re
+
+    from smic._toml import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "user-models.md").read_text()
+    table = text.split("<!-- defaults:begin -->")[1].split("<!-- defaults:end -->")[0]
+    rows = re.findall(r"^\| `([\w.]+)` \| `([^`]*)` \|", table, flags=re.M)
+    assert len(rows) >= 20
+    doc = tmp_path / "run.toml"
+    doc.write_text(f'model_file = "{root / "docs" / "examples" / "arm3_on_flexible_base.toml"}"\n')
+    cfg = smic.load_config(doc)
+    for path, literal in rows:
+        want = tomllib.loads(f"v = {literal}")["v"]
+        assert cfg.get(path) == want, (path, cfg.get(path), want)
+    # the check can fail: a documented value that differs from the code is caught
+    assert cfg.get("sim.dt") != tomllib.loads("v = 0.0001")["v"]
+    r = smic.simulate(cfg, {"sim.t_final": 1.0})
+    a = smic.analyze(r)
+    assert r.success and a["F_peak"] == 0.0  # no surface: no contact force
+    assert max(abs(a[f"error_max.{row}"]) for row in smic.get_model(cfg.model).task_rows) < 1e-12

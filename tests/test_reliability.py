@@ -167,7 +167,7 @@ def test_bad_calls_of_the_config_api(wall):
         smic.Config.from_dict({"model": "model1", "sim": [1, 2]})
     with pytest.raises(ConfigError, match="available: model1-wall"):
         smic.scenario("wall")
-    with pytest.raises(ConfigError, match="gains = 'fast': must be one of default, paper_strict"):
+    with pytest.raises(ConfigError, match="gains = 'fast': not a gain set of scenario 'model1-wall'; allowed: default, paper_strict"):
         smic.scenario("model1-wall", gains="fast")
     with pytest.raises(ConfigError, match="model = 3: expected a model name; registered models: "
                                           "model1"):

@@ -210,7 +210,10 @@ def test_citation_file_matches_pyproject_and_method_reference(method_text):
         import tomli as tomllib
     project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
     cff = (ROOT / "CITATION.cff").read_text(encoding="utf-8")
-    assert _cff_scalar(cff, "version") == project["version"]
+    version = re.search(r'__version__ = "([^"]+)"',
+                        (ROOT / "python" / "smic" / "_version.py").read_text()).group(1)
+    assert project["dynamic"] == ["version"]  # the one source is smic/_version.py
+    assert _cff_scalar(cff, "version") == version
     assert _cff_scalar(cff, "license") == project["license"]["text"]
     # LICENSE carries the text of the SPDX license that pyproject.toml declares
     license_title = {"BSD-3-Clause": "BSD 3-Clause License"}[project["license"]["text"]]

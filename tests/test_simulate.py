@@ -146,6 +146,7 @@ def test_non_finite_output_of_a_finite_state_stops_the_run():
     cfg = smic.scenario("model1-wall").replace({
         "environment.surface.offset": -1.75,          # 2 m of penetration at t = 0
         "environment.surface.stiffness": 1e308,       # K_w * delta overflows to inf
+        "environment.surface.initial_penetration": True,  # asked for: the test starts inside
         "sim.t_final": 0.01})
     with pytest.warns(smic.StabilityWarning):
         r = smic.simulate(cfg, on_error="return")

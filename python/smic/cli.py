@@ -105,6 +105,7 @@ def cmd_run(args) -> int:
     r.to_csv(out / "trajectory.csv")
     report = {"scenario": cfg.name, "model": cfg.model, "success": r.success,
               "status": r.status, "message": r.message, "wall_time_s": wall,
+              "t_end": float(r.time[-1]) if len(r.time) else None,
               "meta": {k: v for k, v in r.meta.items()}}
     crit = []
     if r.success:

@@ -173,7 +173,7 @@ class Model:
         Returns
         -------
         str
-            E.g. ``model1.channel("error", "x_e") == "e.x_e"``.
+            E.g. ``model.channel("error", "<task row>") == "e.<task row>"``.
 
         Raises
         ------

@@ -101,7 +101,7 @@ class _Design:
 def _grid_design(grid) -> _Design:
     if not isinstance(grid, Mapping) or not grid:
         raise ConfigError(f"grid = {grid!r}: expected a non-empty mapping "
-                          "{dotted path: list of values}, e.g. {'plant.k': [1000, 2000]}")
+                          "{dotted path: list of values}, e.g. {'controller.beta': [100, 400]}")
     cols = [str(k) for k in grid]
     vals = [_values(k, v) for k, v in grid.items()]
     return _Design("grid", cols, vals, {"grid": {c: v for c, v in zip(cols, vals)}})
@@ -510,7 +510,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     config : Config or str
         Base configuration (or a scenario name); every run is ``config.replace(point)``.
     grid : mapping {path: list}, optional
-        Full grid over dotted config paths (``"plant.k"``, ``"controller.k_s"``,
+        Full grid over dotted config paths (``"plant.<parameter>"``, ``"controller.k_s"``,
         ``"task.F_d"``, ``"controller.k_s.0"`` for one entry, ...); the last path varies
         fastest.  ``len(grid[p1]) * len(grid[p2]) * ...`` runs.
     points : list of {path: value}, {path: list} or DataFrame, optional
@@ -762,7 +762,7 @@ def load_sweep(path) -> tuple[Config, dict]:
     --------
     .. code-block:: toml
 
-        scenario = "model1-wall"
+        scenario = "<a scenario of smic list>"
         [sim]
         t_final = 6.0
         [sweep.grid]

@@ -410,8 +410,8 @@ def test_cli_run_model2(tmp_path):
                         str(out), "--set", "sim.t_final=4.0"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert "acceptance criteria (docs/method.md §3.10)" in p.stdout
-    assert "mean contact force, last 2 s" in p.stdout
+    assert "acceptance criteria" in p.stdout and "M2-9a" in p.stdout
+    assert "F_final" in p.stdout and "deflection_peak.z_b" in p.stdout
     rep = json.loads((out / "summary.json").read_text())
     assert rep["model"] == "model2" and rep["success"]
     ids = [c["id"] for c in rep["criteria"]]
@@ -419,7 +419,7 @@ def test_cli_run_model2(tmp_path):
     crit = {c["id"]: c for c in rep["criteria"]}
     assert crit["M2-1"]["passed"]  # contact before 4 s
     assert crit["M2-3"]["measured"] is None and not crit["M2-3"]["passed"]  # t_c + 2 s > T
-    assert rep["summary"]["t_end"] == pytest.approx(4.0)
+    assert rep["t_end"] == pytest.approx(4.0)
     assert sorted(rep["figures"]) == sorted(f"model2_wall_{s}.png" for s in SUFFIXES)
     for name in rep["figures"]:
         assert (out / name).stat().st_size > 10_000
