@@ -117,5 +117,5 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
     ctl0 = control_law(terms, S, qx, vx, ca.SX.zeros(d.m), ca.SX.zeros(d.m), f_env0, Qc0, False)
     zc0 = -ca.solve(S.C["F2"], ctl0["ed"] + ca.mtimes(S.C["F1"], ctl0["e"]))
     fns.append(GenFunction("cl_init", cse_function("cl_init", ins, [zc0], INPUT_NAMES, ["Zc0"]),
-                           "compensator initial state (spec §1.10)"))
+                           "compensator initial state (docs/method.md §1.10)"))
     return fns

@@ -1,4 +1,4 @@
-"""The contact model: a unilateral, frictionless, compliant plane (spec §2.5).
+"""The contact model: a unilateral, frictionless, compliant plane (docs/method.md §2.5).
 
 The environment parameters ``pe`` (:func:`environment_layout`) give the plane's unit normal
 (pointing into it), a point of it, its stiffness and damper; :func:`contact` turns the

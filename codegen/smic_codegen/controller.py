@@ -1,4 +1,4 @@
-"""The SMIC law (spec §1.10): slow sliding-mode impedance law, fast law, compensator.
+"""The SMIC law (docs/method.md §1.10): slow sliding-mode impedance law, fast law, compensator.
 
 One evaluation of the controller at a measured state, as CasADi expressions: the configuration
 the slow law is evaluated at (§1.8, [D-6]), the task error (angle rows wrapped), the sliding
@@ -76,7 +76,7 @@ def _fast_law(terms: ModelTerms, C, y, vv, road, Mk, nlek, Thdd, Qc1, Pm):
 
 
 def control_law(terms: ModelTerms, S, qv, vv, Zc, Is, f_env, Qc, nominal: bool) -> dict:
-    """The SMIC law, one evaluation (spec §1.10).
+    """The SMIC law, one evaluation (docs/method.md §1.10).
 
     Parameters
     ----------
@@ -148,7 +148,7 @@ def control_law(terms: ModelTerms, S, qv, vv, Zc, Is, f_env, Qc, nominal: bool) 
     vk = ca.vertcat(road[ny:2 * ny], Thd)
     jd = terms.f_jdqd(qk, vk, Pm)
     # task rows may be demoted to the null space (w_secondary = 1), e.g. model 1's x_b row
-    # for the 2x3 end-effector task of spec §2.5 [D-2]; primary rows use the SMIC law
+    # for the 2x3 end-effector task of docs/method.md §2.5 [D-2]; primary rows use the SMIC law
     w_sec = ca.SX.zeros(m) if nominal else C["w_secondary"]
     w_pri = 1 - w_sec
     Jp = ca.mtimes(ca.diag(w_pri), Jk)

@@ -40,7 +40,8 @@ def build(d: ModelDescription) -> FunctionSet:
 
     Dynamics are formulated in the state velocities ``v`` with ``q' = S(q) v`` (``S = I`` for
     holonomic models): ``M_v = S^T M S`` and ``nle_v = S^T RNEA(q, S v, S' v)`` (Lagrange–
-    d'Alembert projection, spec §3.3), so one controller and one closed loop serve both kinds.
+    d'Alembert projection, docs/method.md §3.3), so one controller and one closed loop serve
+    both kinds.
     """
     S = Symbols(d)
     terms = ModelTerms(d, S)

@@ -4,7 +4,7 @@ From the description's kinematic tree (:mod:`smic_codegen.tree`): ``M`` (CRBA), 
 and ``G`` (RNEA), kinematics (end effector, contact Jacobian, task, task Jacobian, ``J' v``), the
 base spring and damper, the energy; the same dynamics in the state velocities ``v`` with
 ``q' = S(q) v`` (``M_v = S^T M S``, ``nle_v = S^T RNEA(q, S v, S' v)``, Lagrange–d'Alembert,
-spec §3.3); and the singular-perturbation pieces (spec §1.2–§1.5): fast matrices, compliance,
+docs/method.md §3.3); and the singular-perturbation pieces (docs/method.md §1.2–§1.5): fast matrices, compliance,
 the slow model (8), the quasi-static force (7') and the quasi-static flexible coordinates.
 
 Each term is a CasADi Function with the input names of the manifest, so the closed loop calls
@@ -120,7 +120,7 @@ class ModelTerms:
         self.f_E = ca.Function("energy", [q, v, S.road, p], [energy], ["q", "v", "road", "p"],
                                ["E"])
 
-        # --- singular perturbation pieces (spec §1.2-§1.5), evaluated at a given q (= q_k) -----
+        # --- singular perturbation pieces (docs/method.md §1.2-§1.5), at a given q (= q_k) -----
         H11, H12 = fast_matrices(M_v, ny)
         self.f_fast = ca.Function("fast_matrices", [q, p], [H11, H12], ["q", "p"],
                                   ["H11", "H12"])
@@ -142,7 +142,7 @@ class ModelTerms:
 
     # --- terms at a given configuration --------------------------------------------------------
     def slow_terms(self, qk, Thd, road, P_vec):
-        """``(M_v, Mhat, Chat Thetad + Ghat, nle_v)`` at q_k with ``y' = u_r'`` (spec (8))."""
+        """``(M_v, Mhat, Chat Thetad + Ghat, nle_v)`` at q_k with ``y' = u_r'`` (docs/method.md (8))."""
         ny = self.d.ny
         urd, urdd = road[ny:2 * ny], road[2 * ny:]
         vk = ca.vertcat(urd, Thd)

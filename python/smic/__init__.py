@@ -3,14 +3,16 @@
 Quick start::
 
     import smic
-    r = smic.simulate(smic.scenario("model1-wall"))
+    smic.list_scenarios()                      # the registered scenarios
+    r = smic.simulate(smic.scenario(smic.list_scenarios()[0]))
     r["f.contact"], r.success, r.message
 """
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 from .compile import CompileError, cache_dir, cache_entries, clear_cache, compile_model
-from .config import Config, load_config, to_toml
+from .config import Config, to_toml
+from .documents import load_config
 from .exceptions import ConfigError, SimulationError, SmicError
 from .models import Model, get_model, list_models
 from .result import SimResult
@@ -18,6 +20,7 @@ from .scenarios import list_scenarios, scenario
 from .simulate import prepare, simulate
 from .stability import StabilityWarning
 from .sweep import sweep  # noqa: E402  (needs pandas only when called)
+from .analysis import analyze
 
 def __getattr__(name):
     # the description classes live with the code generator (no CasADi needed to import them)
@@ -29,7 +32,7 @@ def __getattr__(name):
 
 
 __all__ = [
-    "CompileError", "ModelSpec", "cache_dir", "cache_entries", "clear_cache", "compile_model",
+    "CompileError", "ModelSpec", "analyze", "cache_dir", "cache_entries", "clear_cache", "compile_model",
     "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
     "StabilityWarning",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",

@@ -1,9 +1,9 @@
 """``smic reproduce --out DIR``: the paper's results regenerated and checked against its claims.
 
 Runs model 1 case 1 and case 2 and model 2, writes their figures (the analogues of the paper's
-Figs. 3–22), runs the studies of :mod:`smic.studies`, writes their figures, and writes a report
+Figs. 3–22), runs the studies of :mod:`smic.paper.studies`, writes their figures, and writes a report
 (``report.md`` and ``report.json``) with one row per claim: the claim, the measured value, the
-tolerance, HARD/SOFT and pass/fail, plus the spec's list of what the paper leaves irreproducible.
+tolerance, HARD/SOFT and pass/fail, plus the list (docs/method.md §5) of what the paper leaves irreproducible.
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ._jsonutil import json_default as _json_default
+from .._jsonutil import json_default as _json_default
 
-#: spec §5: what the paper leaves out or states inconsistently (reported verbatim in the report)
+#: docs/method.md §5: what the paper leaves out or states inconsistently (reported verbatim)
 IRREPRODUCIBLE = [
     ("no controller gains or approach profiles",
      "The paper gives none of F1, F2, A, k, beta, phi, M_m, B_m, K_m, K_f, K_p, k_m: the gains of "
-     "spec §2.6/§3.9 are designed, so transient numbers (settling times, amplitudes, speeds) match "
+     "docs/method.md §2.6/§3.9 are designed, so transient numbers (settling times, amplitudes, speeds) match "
      "only loosely and are SOFT or banded."),
     ("model 1 base vibration of 1.5 mm",
      "A frictionless vertical wall has no vertical force; the impact reaches y only through arm "
@@ -172,10 +172,12 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
 
     ``quick`` shortens the scans (used by the tests); the full scans are the default.
     """
-    from . import __version__, metrics, plotting, studies
-    from .models import get_model
-    from .scenarios import scenario
-    from .simulate import simulate
+    from .._version import __version__
+    from ..models import get_model
+    from ..scenarios import scenario
+    from ..simulate import simulate
+    from . import figures_model1, studies
+    from . import metrics_model1 as metrics
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -190,15 +192,15 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
     for name in ("model1-wall", "model1-roof"):
         r = simulate(scenario(name), {"sim.record_every": 1})
         results[name] = r
-        add(f"{name} (spec §2.7)", metrics.model1_metrics(r))
-        figures += plotting.plot_model1(r, out)
+        add(f"{name} (docs/method.md §2.7)", metrics.model1_metrics(r))
+        figures += figures_model1.plot_model1(r, out)
         runs_meta[name] = dict(r.meta)
     add("model 1, both cases", metrics.cross_case_metrics(results["model1-wall"],
                                                           results["model1-roof"]))
     try:
-        from . import metrics_model2, plotting_model2
+        from . import figures_model2, metrics_model2
     except ImportError:  # pragma: no cover - model 2 results module not available
-        metrics_model2 = plotting_model2 = None
+        metrics_model2 = figures_model2 = None
     for name in ("model2-wall", "model2-wall-paper-literal"):
         r = simulate(scenario(name), on_error="return")
         runs_meta[name] = dict(r.meta, success=r.success, message=r.message)
@@ -206,8 +208,8 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
             crit = metrics_model2.model2_metrics(r)
             if name.endswith("paper-literal"):  # only its model properties are asserted (§3.6)
                 crit = [dataclass_replace(c, hard=False) for c in crit]
-            add(f"{name} (spec §3.10)", crit)
-            figures += plotting_model2.plot_model2(r, out, prefix=name.replace("-", "_"))
+            add(f"{name} (docs/method.md §3.10)", crit)
+            figures += figures_model2.plot_model2(r, out, prefix=name.replace("-", "_"))
 
     # --- the studies -----------------------------------------------------------------------
     abl = studies.ablation()
@@ -274,7 +276,7 @@ def _markdown(report, sections) -> str:
              f"smic {prov['smic']}, CasADi {prov['casadi']}, codegen hashes "
              + ", ".join(f"{k} `{v[:12]}`" for k, v in prov["codegen_hash"].items())
              + f"; wall time {prov['wall_time_s']:.1f} s.", "",
-             "Each row: the claim (the paper's statement, or the spec's physics check), the "
+             "Each row: the claim (the paper's statement, or a physics check of docs/method.md), the "
              "measured value, the tolerance, HARD (must pass) or SOFT (reported), and the result. "
              "Every parameter and gain of every run is in `report.json` (provenance.configs and "
              "runs).", ""]
@@ -289,7 +291,7 @@ def _markdown(report, sections) -> str:
             lines.append(f"| {c.id} | {'HARD' if c.hard else 'SOFT'} | {c.statement} | "
                          f"{c.criterion} | {_fmt(c.measured)} {c.unit} | {_fmt(c.limit)} | {res} |")
         lines.append("")
-    lines += ["## What the paper leaves irreproducible (spec §5)", ""]
+    lines += ["## What the paper leaves irreproducible (docs/method.md §5)", ""]
     lines += [f"- **{r['item']}**: {r['why']}" for r in report["irreproducible"]]
     lines += ["", f"HARD rows not met: {n_hard_fail}.", ""]
     return "\n".join(lines)
