@@ -1,5 +1,5 @@
 # Hand-written core (C++/Eigen) and the pybind11 module.
-add_library(smic_core STATIC src/registry.cpp src/data.cpp src/step.cpp src/batch.cpp)
+add_library(smic_core STATIC src/registry.cpp src/data.cpp src/run_options.cpp src/step.cpp src/batch.cpp)
 target_include_directories(smic_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 find_package(Threads REQUIRED)
 target_link_libraries(smic_core PUBLIC smic_generated Eigen3::Eigen Threads::Threads ${CMAKE_DL_LIBS})
@@ -8,7 +8,7 @@ set_source_files_properties(src/batch.cpp PROPERTIES COMPILE_OPTIONS -ffp-contra
 target_compile_options(smic_core PRIVATE -Wall -Wextra)
 add_dependencies(smic_core smic_codegen)
 
-pybind11_add_module(_core MODULE bindings/module.cpp bindings/bind_batch.cpp)
+pybind11_add_module(_core MODULE bindings/module.cpp bindings/bind_options.cpp bindings/bind_batch.cpp)
 target_link_libraries(_core PRIVATE smic_core)
 target_compile_definitions(_core PRIVATE SMIC_VERSION="${SKBUILD_PROJECT_VERSION}")
 install(TARGETS _core DESTINATION smic)

@@ -133,6 +133,32 @@ def _c_string(text: str, width: int = 100) -> str:
     return "\n".join(out) if out else '""'
 
 
+def entry_offsets(manifest: dict) -> dict:
+    """The offsets of the model entry the core reads (ABI v2), from the channel list and the pc
+    layout; -1 where the model has none.
+
+    Returns
+    -------
+    dict
+        ``aux_u`` (aux index of the first of the ``nu`` applied-torque channels ``u.*``),
+        ``aux_contact`` (``f.contact``), ``aux_sigma_min`` (``jac.sigma_min``), ``pc_k_m``
+        (offset of ``k_m`` in ``pc``), in the order of the entry struct.
+    """
+    aux = manifest["channels"]["aux"]
+    nu = manifest["dims"]["nu"]
+    u = next((i for i, c in enumerate(aux) if c.startswith("u.")), -1)
+    # the zero-order hold reads u as one contiguous block of nu channels
+    block = aux[u:u + nu] if u >= 0 else []
+    if u >= 0 and (len(block) != nu or not all(c.startswith("u.") for c in block)):
+        raise ValueError(f"aux channels {aux}: the applied torques u.* are not {nu} contiguous "
+                         "channels")
+    pc = {e["name"]: e["offset"] for e in manifest["layouts"]["pc"]["entries"]}
+    return {"aux_u": u,
+            "aux_contact": aux.index("f.contact") if "f.contact" in aux else -1,
+            "aux_sigma_min": aux.index("jac.sigma_min") if "jac.sigma_min" in aux else -1,
+            "pc_k_m": pc.get("k_m", -1)}
+
+
 def entry_c(name: str, manifest: dict, banner: str) -> str:
     """The model's entry file: its function table and manifest as a ``smic_model_entry``.
 
@@ -154,14 +180,23 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
         rows.append(f'  {{"{f["name"]}", &{sym}, &{sym}_work, {len(f["inputs"])}, '
                     f'{len(f["outputs"])}, {sym}_in_sizes, {sym}_out_rows, {sym}_out_cols}},')
     dm = manifest["dims"]
+    offsets = ",\n".join(f"  .{k} = {v}" for k, v in entry_offsets(manifest).items())
     lines += [f"static const smic_function_entry smic_{name}_functions[] = {{", *rows, "};", "",
               f"static const char smic_{name}_manifest[] =",
               _c_string(json.dumps(manifest, indent=1)) + ";", "",
               f"static const smic_model_entry smic_{name}_entry = {{",
-              f'  SMIC_MODEL_ABI_VERSION, "{name}", smic_{name}_functions,',
-              f"  sizeof(smic_{name}_functions) / sizeof(smic_{name}_functions[0]),",
-              f"  smic_{name}_manifest, {dm['nq']}, {dm['nv']}, {dm['ny']}, {dm['m']}, "
-              f"{dm['dim_ee']}, {1 if dm['velocity_is_qdot'] else 0}}};", "",
+              "  .abi_version = SMIC_MODEL_ABI_VERSION,",
+              "  .struct_size = sizeof(smic_model_entry),",
+              "  .function_entry_size = sizeof(smic_function_entry),",
+              f'  .generator_version = "{manifest["versions"]["smic_codegen"]}",',
+              f'  .name = "{name}",',
+              f"  .functions = smic_{name}_functions,",
+              f"  .n_functions = sizeof(smic_{name}_functions) / sizeof(smic_{name}_functions[0]),",
+              f"  .manifest = smic_{name}_manifest,",
+              f"  .nq = {dm['nq']}, .nv = {dm['nv']}, .ny = {dm['ny']}, .m = {dm['m']}, "
+              f".dim_ee = {dm['dim_ee']},",
+              f"  .velocity_is_qdot = {1 if dm['velocity_is_qdot'] else 0},",
+              offsets + "};", "",
               f"const smic_model_entry* smic_{name}_model_entry(void) {{ return &smic_{name}_entry; }}",
               "#ifdef SMIC_MODEL_SHARED",
               "__attribute__((visibility(\"default\"))) const smic_model_entry* "

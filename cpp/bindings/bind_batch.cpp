@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "run_inputs.hpp"
+#include "smic/run_options.hpp"
 #include "smic/batch.hpp"
 #include "smic/data.hpp"
 #include "smic/model.hpp"
@@ -26,44 +26,10 @@ using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 namespace {
 
 
-template <class T>
-T get(const py::dict& kw, const char* key) {
-  return kw[key].cast<T>();
-}
-
-
-// The keyword arrays of RunInputs.core_kwargs() (the same fields as _core.simulate) -> RunConfig.
-// Unknown keys are an error, so a new core input cannot be silently ignored by batches.
-smic::RunConfig run_config(const smic::Model& model, const py::dict& kw, const py::dict& metric) {
-  static const std::set<std::string> known = {
-      "p", "pm", "pc", "pe", "ref_x0", "ref_v0", "blends", "F_d", "road_kind", "road_amp",
-      "road_t0", "road_freq", "x0", "dt", "nsteps", "record_every", "integrator", "plant",
-      "control", "hold_every", "u_fixed", "state_bound", "nominal", "min_dls_ratio"};
-  for (auto item : kw) {
-    const std::string k = py::str(item.first);
-    if (!known.count(k))
-      throw py::value_error("BatchJob.add: unknown run input '" + k +
-                            "' (the batch binding must learn every input of _core.simulate)");
-  }
-  for (const auto& k : known)
-    if (!kw.contains(k.c_str()) && k != "nominal" && k != "min_dls_ratio")
-      throw py::value_error("BatchJob.add: missing run input '" + k + "'");
+// A batch run: the options exactly as _core.simulate takes them, and the metric constants.
+smic::RunConfig run_config(const smic::RunOptions& options, const py::dict& metric) {
   smic::RunConfig rc;
-  auto arr = [&](const char* k) { return kw[k].cast<Array>(); };
-  smic_py::RunArrays in{arr("p"), arr("pm"), arr("pc"), arr("pe"), arr("ref_x0"), arr("ref_v0"),
-                        arr("blends"), arr("F_d"), arr("road_amp"), arr("x0"), arr("u_fixed"),
-                        get<int>(kw, "road_kind"), get<double>(kw, "road_t0"),
-                        get<double>(kw, "road_freq"), get<double>(kw, "dt"),
-                        get<std::int64_t>(kw, "nsteps"), get<int>(kw, "record_every"),
-                        get<int>(kw, "integrator"), get<int>(kw, "plant"),
-                        get<int>(kw, "control"), get<int>(kw, "hold_every"),
-                        get<double>(kw, "state_bound"),
-                        kw.contains("nominal") ? get<bool>(kw, "nominal") : false,
-                        kw.contains("min_dls_ratio") ? get<double>(kw, "min_dls_ratio") : 0.0};
-  // the same translation as _core.simulate: a batch run gets exactly the single run's inputs
-  rc.config = smic_py::make_run_data(model, in, rc.x0);
-  rc.nsteps = in.nsteps;
-  rc.record_every = in.record_every;
+  rc.options = options;
   smic::MetricParams& mp = rc.metric;
   auto num = [&](const char* key, double& dst) {
     if (metric.contains(key)) dst = metric[key].cast<double>();
@@ -162,7 +128,7 @@ py::dict results(smic::BatchJob& job) {
   auto mt = metrics.mutable_unchecked<2>();
   for (py::ssize_t i = 0; i < n; ++i) {
     const smic::RunOutput& o = out[i];
-    st(i) = o.status;
+    st(i) = static_cast<int>(o.status);  // an int column (Status values) for the tables
     fi(i) = o.fail_index;
     ns(i) = o.nstep;
     fs(i) = o.fail_step;
@@ -204,7 +170,6 @@ void bind_batch(py::module_& m) {
   auto names = py::list();
   for (int i = 0; i < smic::kNumMetrics; ++i) names.append(smic::metric_names()[i]);
   m.attr("METRIC_NAMES") = py::tuple(names);
-  m.attr("RUN_CANCELLED") = smic::kRunCancelled;
   py::class_<smic::BatchJob>(m, "BatchJob",
                              "Runs on the persistent C++ thread pool with online metrics.")
       .def(py::init([](const smic::Model& model, const py::dict& channels, int traj_every) {
@@ -217,16 +182,17 @@ void bind_batch(py::module_& m) {
            "traj_every: 0 = no trajectories, n = keep every n-th sample")
       .def(
           "add",
-          [](smic::BatchJob& job, const py::dict& run, const py::dict& metric) {
+          [](smic::BatchJob& job, const smic::RunOptions& run, const py::dict& metric) {
             try {
-              job.add(run_config(job.model(), run, metric));
+              job.add(run_config(run, metric));
             } catch (const std::invalid_argument& e) {
               throw py::value_error(e.what());
             }
             return job.size() - 1;
           },
           py::arg("run"), py::arg("metric"),
-          "Append a run: `run` = RunInputs.core_kwargs(), `metric` = per-run metric constants.")
+          "Append a run: `run` = its RunOptions (validated against the model), `metric` = "
+          "per-run metric constants.")
       .def(
           "start",
           [](smic::BatchJob& job, int threads) {

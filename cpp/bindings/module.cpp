@@ -10,14 +10,14 @@
 #include <string>
 #include <vector>
 
-#include "run_inputs.hpp"
 #include "smic/data.hpp"
 #include "smic/model.hpp"
 #include "smic/step.hpp"
 
 namespace py = pybind11;
 
-void bind_batch(py::module_& m);  // bind_batch.cpp: the batch runner (smic.sweep)
+void bind_batch(py::module_& m);    // bind_batch.cpp: the batch runner (smic.sweep)
+void bind_options(py::module_& m);  // bind_options.cpp: RunOptions and the enums
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 namespace {
@@ -71,20 +71,12 @@ py::list eval_function(const smic::Model& model, const std::string& fname, py::l
   return result;
 }
 
-// Build a Data from keyword arrays (validated sizes), run, and return the recorded arrays.
-py::dict simulate(const smic::Model& model, const Array& p, const Array& pm, const Array& pc,
-                  const Array& pe, const Array& ref_x0, const Array& ref_v0,
-                  const Array& blends, const Array& F_d, int road_kind, const Array& road_amp,
-                  double road_t0, double road_freq, const Array& x0, double dt,
-                  std::int64_t nsteps, int record_every, int integrator, int plant,
-                  int control, int hold_every, const Array& u_fixed, double state_bound,
-                  bool nominal, double min_dls_ratio) {
-  smic_py::RunArrays in{p, pm, pc, pe, ref_x0, ref_v0, blends, F_d, road_amp, x0, u_fixed,
-                        road_kind, road_t0, road_freq, dt, nsteps, record_every, integrator,
-                        plant, control, hold_every, state_bound, nominal, min_dls_ratio};
-  std::vector<double> x;
-  smic::Data d = smic_py::make_run_data(model, in, x);
-
+// Validate the options against the model (ValueError naming the field), run, and return the
+// recorded arrays.
+py::dict simulate(const smic::Model& model, const smic::RunOptions& options) {
+  smic::Data d = smic::make_run_data(model, options);
+  const std::int64_t nsteps = options.nsteps;
+  const int record_every = options.record_every;
   const std::int64_t rows = smic::record_rows(nsteps, record_every);
   Array tout(rows);
   Array out({static_cast<py::ssize_t>(rows), static_cast<py::ssize_t>(model.nchan())});
@@ -93,13 +85,13 @@ py::dict simulate(const smic::Model& model, const Array& p, const Array& pm, con
   std::int64_t written = 0;
   {
     py::gil_scoped_release no_gil;
-    smic::reset(model, d, x.data());
+    smic::reset(model, d, d.x0.data());  // the Data's copy: no Python object without the GIL
     written = smic::simulate(model, d, nsteps, record_every, tp, op, rows);
   }
   py::dict r;
   r["time"] = tout[py::slice(0, written, 1)];
   r["data"] = out[py::slice(0, written, 1)];
-  r["status"] = static_cast<int>(d.status);
+  r["status"] = d.status;
   r["status_name"] = smic::to_string(d.status);
   r["fail_step"] = d.fail_step;
   r["fail_time"] = d.fail_time;
@@ -163,13 +155,9 @@ PYBIND11_MODULE(_core, m) {
       },
       py::return_value_policy::reference, py::arg("path"),
       "Load a model library written by smic.compile_model; returns its registered model.");
-  m.def("simulate", &simulate, py::arg("model"), py::arg("p"), py::arg("pm"), py::arg("pc"),
-        py::arg("pe"), py::arg("ref_x0"), py::arg("ref_v0"), py::arg("blends"), py::arg("F_d"),
-        py::arg("road_kind"), py::arg("road_amp"), py::arg("road_t0"), py::arg("road_freq"),
-        py::arg("x0"), py::arg("dt"), py::arg("nsteps"), py::arg("record_every"),
-        py::arg("integrator"), py::arg("plant"), py::arg("control"), py::arg("hold_every"),
-        py::arg("u_fixed"), py::arg("state_bound"), py::arg("nominal") = false,
-        py::arg("min_dls_ratio") = 0.0,
-        "Run one closed-loop simulation (GIL released); returns a dict of arrays and status.");
+  bind_options(m);
+  m.def("simulate", &simulate, py::arg("model"), py::arg("options"),
+        "Run one closed-loop simulation of RunOptions `options` (GIL released); returns a dict "
+        "of arrays and the Status.");
   bind_batch(m);
 }

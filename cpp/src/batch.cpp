@@ -25,32 +25,6 @@ ThreadPool& batch_pool() {
   return *pool;
 }
 
-void configure(const Data& s, Data& d) {
-  d.p = s.p;
-  d.pm = s.pm;
-  d.pc = s.pc;
-  d.pe = s.pe;
-  d.ref_x0 = s.ref_x0;
-  d.ref_v0 = s.ref_v0;
-  d.blends = s.blends;
-  d.F_d = s.F_d;
-  d.road_kind = s.road_kind;
-  d.road_amp = s.road_amp;
-  d.road_t0 = s.road_t0;
-  d.road_freq = s.road_freq;
-  d.dt = s.dt;
-  d.integrator = s.integrator;
-  d.plant = s.plant;
-  d.nominal = s.nominal;
-  d.control = s.control;
-  d.hold_every = s.hold_every;
-  d.u_fixed = s.u_fixed;
-  d.state_bound = s.state_bound;
-  d.min_dls_ratio = s.min_dls_ratio;
-  d.dls_sigma = s.dls_sigma;
-  d.dls_k_m = s.dls_k_m;
-}
-
 namespace {
 // feeds the metrics and, on request, keeps every n-th sample
 class BatchSink final : public SampleSink {
@@ -97,17 +71,10 @@ BatchJob::~BatchJob() {
 
 void BatchJob::add(RunConfig run) {
   if (started_) throw std::logic_error("BatchJob.add: the job has already started");
-  Data& c = run.config;
-  c.x.assign(model_.nx, 0.0);  // check() looks at the state size
-  check(model_, c);
-  if (static_cast<int>(run.x0.size()) != model_.nq + model_.nv)
-    throw std::invalid_argument("x0 has size " + std::to_string(run.x0.size()) +
-                                ", the model needs " + std::to_string(model_.nq + model_.nv));
-  if (run.nsteps < 0) throw std::invalid_argument("nsteps must be >= 0");
-  if (run.record_every < 1) throw std::invalid_argument("record_every must be >= 1");
+  const RunOptions& o = run.options;
+  validate(model_, o);
   // the last sample of a complete run is at step (nsteps / record_every) * record_every
-  run.metric.t_end =
-      static_cast<double>((run.nsteps / run.record_every) * run.record_every) * c.dt;
+  run.metric.t_end = static_cast<double>((o.nsteps / o.record_every) * o.record_every) * o.dt;
   runs_.push_back(std::move(run));
 }
 
@@ -156,18 +123,19 @@ void BatchJob::work() {
 void BatchJob::run_one(std::size_t i, Data& d, OnlineMetrics& om) {
   const RunConfig& rc = runs_[i];
   RunOutput& o = out_[i];
-  configure(rc.config, d);
-  reset(model_, d, rc.x0.data());
+  const RunOptions& opts = rc.options;
+  configure(model_, opts, d);
+  reset(model_, d, opts.x0.data());
   om.reset(rc.metric);
   if (traj_every_ > 0) {
-    const std::int64_t rows = record_rows(rc.nsteps, rc.record_every) / traj_every_ + 1;
+    const std::int64_t rows = record_rows(opts.nsteps, opts.record_every) / traj_every_ + 1;
     o.traj_t.reserve(rows);
     o.traj.reserve(rows * model_.nchan());
   }
   BatchSink sink(model_, om, o, traj_every_);
-  run(model_, d, rc.nsteps, rc.record_every, sink, &cancel_);
-  const bool complete = d.status == Status::kOk && d.nstep == rc.nsteps;
-  o.status = d.status != Status::kOk ? static_cast<int>(d.status) : (complete ? 0 : kRunCancelled);
+  run(model_, d, opts.nsteps, opts.record_every, sink, &cancel_);
+  const bool complete = d.status == Status::kOk && d.nstep == opts.nsteps;
+  o.status = d.status != Status::kOk ? d.status : (complete ? Status::kOk : Status::kCancelled);
   o.nstep = d.nstep;
   o.fail_step = d.fail_step;
   o.fail_time = d.fail_time;

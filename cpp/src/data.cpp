@@ -7,17 +7,6 @@
 
 namespace smic {
 
-const char* to_string(Status s) {
-  switch (s) {
-    case Status::kOk: return "ok";
-    case Status::kNonFinite: return "non-finite state";
-    case Status::kStateBound: return "state bound exceeded";
-    case Status::kEvalError: return "generated function error";
-    case Status::kIllConditioned: return "ill-conditioned task Jacobian";
-  }
-  return "unknown";
-}
-
 Data make_data(const Model& model) {
   Data d;
   d.p.assign(model.np, 0.0);
@@ -29,6 +18,7 @@ Data make_data(const Model& model) {
   d.F_d.assign(model.m, 0.0);
   d.road_amp.assign(model.ny, 0.0);
   d.u_fixed.assign(model.nslow, 0.0);
+  d.x0.assign(model.nq + model.nv, 0.0);
   d.x.assign(model.nx, 0.0);
   d.hold.assign(1 + model.nslow, 0.0);
   for (auto* v : {&d.k1, &d.k2, &d.k3, &d.k4, &d.xs}) v->assign(model.nx, 0.0);
@@ -42,54 +32,22 @@ Data make_data(const Model& model) {
   return d;
 }
 
-namespace {
-void expect(const char* field, std::size_t got, int want) {
-  if (got != static_cast<std::size_t>(want))
-    throw std::invalid_argument(std::string("Data.") + field + " has size " +
-                                std::to_string(got) + ", the model needs " +
-                                std::to_string(want));
-}
-}  // namespace
-
 void check(const Model& model, const Data& d) {
-  expect("p", d.p.size(), model.np);
-  expect("pm", d.pm.size(), model.np);
-  expect("pc", d.pc.size(), model.npc);
-  expect("pe", d.pe.size(), model.npe);
-  expect("ref_x0", d.ref_x0.size(), model.m);
-  expect("ref_v0", d.ref_v0.size(), model.m);
-  expect("F_d", d.F_d.size(), model.m);
-  expect("road_amp", d.road_amp.size(), model.ny);
-  expect("u_fixed", d.u_fixed.size(), model.nslow);
-  expect("x", d.x.size(), model.nx);
-  if (!(d.dt > 0.0) || !std::isfinite(d.dt))
-    throw std::invalid_argument("Data.dt must be finite and > 0, got " + std::to_string(d.dt));
-  if (d.hold_every < 1)
-    throw std::invalid_argument("Data.hold_every must be >= 1, got " +
-                                std::to_string(d.hold_every));
-  for (const Blend& b : d.blends) {
-    if (b.row < 0 || b.row >= model.m)
-      throw std::invalid_argument("Blend.row " + std::to_string(b.row) + " outside [0, " +
-                                  std::to_string(model.m) + ")");
-    if (!(b.T > 0.0))
-      throw std::invalid_argument("Blend.T must be > 0, got " + std::to_string(b.T));
-    if (b.kind != 0 && b.kind != 1)
-      throw std::invalid_argument("Blend.kind must be 0 (velocity) or 1 (position), got " +
-                                  std::to_string(b.kind));
-  }
-  if (!(d.min_dls_ratio >= 0.0 && d.min_dls_ratio < 1.0))  // also rejects NaN
-    throw std::invalid_argument("Data.min_dls_ratio must be in [0, 1) (0: off), got " +
-                                std::to_string(d.min_dls_ratio));
-  if (d.min_dls_ratio > 0.0) {
-    if (d.dls_sigma < 0 || d.dls_sigma >= model.naux)
-      throw std::invalid_argument("Data.dls_sigma (aux index of jac.sigma_min) " +
-                                  std::to_string(d.dls_sigma) + " outside [0, " +
-                                  std::to_string(model.naux) + ")");
-    if (d.dls_k_m < 0 || d.dls_k_m >= model.npc)
-      throw std::invalid_argument("Data.dls_k_m (index of k_m in pc) " +
-                                  std::to_string(d.dls_k_m) + " outside [0, " +
-                                  std::to_string(model.npc) + ")");
-  }
+  validate(model, d);
+  if (d.x.size() != static_cast<std::size_t>(model.nx))
+    throw std::invalid_argument("Data.x has " + std::to_string(d.x.size()) + " values; model " +
+                                model.name + " needs nx = " + std::to_string(model.nx));
+}
+
+void configure(const Model& model, const RunOptions& opts, Data& d) {
+  validate(model, opts);
+  static_cast<RunOptions&>(d) = opts;  // one assignment: no field list to keep in step
+}
+
+Data make_run_data(const Model& model, const RunOptions& opts) {
+  Data d = make_data(model);
+  configure(model, opts, d);
+  return d;
 }
 
 void eval_reference(const Model& model, Data& d, double t) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <deque>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -16,13 +17,66 @@ namespace smic {
 namespace {
 #include "registry_table.inc"  // kModelEntries, kModelCount (build tree only)
 
-int input_size(const FunctionEntry& f, int i) { return f.in_sizes[i]; }
+[[noreturn]] void bad_entry(const std::string& model, const std::string& what) {
+  throw std::runtime_error("model " + model + ": " + what +
+                           " (a library built by another smic? rebuild it with "
+                           "smic.compile_model(..., force=True))");
+}
+
+std::string sizes(const int* v, int n) {
+  std::string s = "[";
+  for (int i = 0; i < n; ++i) s += (i ? ", " : "") + std::to_string(v[i]);
+  return s + "]";
+}
+
+// The function `fname` must exist with these dense input sizes and outputs (rows, 1).
+int expect_function(const Model& m, const char* fname, const std::vector<int>& in,
+                    const std::vector<int>& out_rows) {
+  const int fi = m.find(fname);
+  if (fi < 0) bad_entry(m.name, std::string("the function table lacks ") + fname);
+  const FunctionEntry& f = m.functions[fi];
+  if (!f.eval || !f.work || f.n_in < 0 || f.n_out < 0 ||
+      (f.n_in > 0 && !f.in_sizes) || (f.n_out > 0 && (!f.out_rows || !f.out_cols)))
+    bad_entry(m.name, std::string(fname) + ": null entry in the function table");
+  const std::string got = "n_in " + std::to_string(f.n_in) + " " + sizes(f.in_sizes, f.n_in) +
+                          ", n_out " + std::to_string(f.n_out) + " rows " +
+                          sizes(f.out_rows, f.n_out) + " cols " + sizes(f.out_cols, f.n_out);
+  const std::string want = "n_in " + std::to_string(in.size()) + " " +
+                           sizes(in.data(), static_cast<int>(in.size())) + ", n_out " +
+                           std::to_string(out_rows.size()) + " rows " +
+                           sizes(out_rows.data(), static_cast<int>(out_rows.size())) + " cols 1";
+  bool ok = f.n_in == static_cast<int>(in.size()) && f.n_out == static_cast<int>(out_rows.size());
+  for (int i = 0; ok && i < f.n_in; ++i) ok = f.in_sizes[i] == in[i];
+  for (int i = 0; ok && i < f.n_out; ++i) ok = f.out_rows[i] == out_rows[i] && f.out_cols[i] == 1;
+  if (!ok) bad_entry(m.name, std::string(fname) + " has " + got + "; the core expects " + want);
+  return fi;
+}
+
+void expect_offset(const Model& m, const char* field, int value, int lo, int hi) {
+  if (value != -1 && (value < lo || value >= hi))
+    bad_entry(m.name, std::string("entry offset ") + field + " = " + std::to_string(value) +
+                          " outside [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                          ") (or -1: absent)");
+}
 
 Model build_model(const ModelEntry& e, const std::string& library) {
+  const std::string name = e.name ? e.name : "?";
   if (e.abi_version != SMIC_MODEL_ABI_VERSION)
-    throw std::runtime_error("model " + std::string(e.name ? e.name : "?") + ": generated for model ABI " +
-                             std::to_string(e.abi_version) + ", this core speaks ABI " +
-                             std::to_string(SMIC_MODEL_ABI_VERSION) + " (regenerate it)");
+    bad_entry(name, "generated for model ABI v" + std::to_string(e.abi_version) +
+                        "; this smic reads ABI v" + std::to_string(SMIC_MODEL_ABI_VERSION));
+  if (e.struct_size != static_cast<int>(sizeof(ModelEntry)) ||
+      e.function_entry_size != static_cast<int>(sizeof(FunctionEntry)))
+    bad_entry(name, "entry struct sizes " + std::to_string(e.struct_size) + " / " +
+                        std::to_string(e.function_entry_size) + " bytes, this core's are " +
+                        std::to_string(sizeof(ModelEntry)) + " / " +
+                        std::to_string(sizeof(FunctionEntry)) + " (smic_model_entry / "
+                        "smic_function_entry)");
+  if (!e.name || !e.manifest || !e.functions || e.n_functions <= 0)
+    bad_entry(name, "empty name, manifest or function table");
+  if (e.nq < 1 || e.nv < 1 || e.ny < 0 || e.ny >= e.nv || e.m < 1 || e.dim_ee < 0)
+    bad_entry(name, "dims nq " + std::to_string(e.nq) + ", nv " + std::to_string(e.nv) +
+                        ", ny " + std::to_string(e.ny) + ", m " + std::to_string(e.m) +
+                        ": need nq, nv, m >= 1 and 0 <= ny < nv");
   Model m;
   m.name = e.name;
   m.library = library;
@@ -37,25 +91,44 @@ Model build_model(const ModelEntry& e, const std::string& library) {
   m.nv = e.nv;
   m.velocity_is_qdot = e.velocity_is_qdot != 0;
   m.nx = e.nq + e.nv + 2 * e.m;
-  m.f_rhs[0] = m.find("cl_rhs");
-  m.f_rhs[1] = m.find("cl_rhs_rigid");
-  m.f_rhs_aux[0] = m.find("cl_rhs_aux");
-  m.f_rhs_aux[1] = m.find("cl_rhs_rigid_aux");
-  m.f_rhs[2] = m.find("cl_rhs_nominal");
-  m.f_rhs_aux[2] = m.find("cl_rhs_nominal_aux");
-  m.f_init = m.find("cl_init");
-  m.f_qdot = m.find("qdot");
-  if (m.f_rhs[0] < 0 || m.f_rhs[1] < 0 || m.f_rhs[2] < 0 || m.f_rhs_aux[0] < 0 ||
-      m.f_rhs_aux[1] < 0 || m.f_rhs_aux[2] < 0 || m.f_init < 0 || m.f_qdot < 0)
-    throw std::logic_error("model " + m.name + ": generated table lacks a closed-loop function");
-  const FunctionEntry& rhs = m.functions[m.f_rhs_aux[0]];
-  // cl_rhs inputs: x, ref, road, p, pm, pc, pe, hold (the convention of codegen)
-  if (input_size(rhs, 0) != m.nx) throw std::logic_error("model " + m.name + ": nx mismatch");
-  m.np = input_size(rhs, 3);
-  m.npc = input_size(rhs, 5);
-  m.npe = input_size(rhs, 6);
-  m.naux = rhs.out_rows[1];
-  m.aux_u = m.dim_ee + 1;  // aux = [ee (dim_ee), f.contact, u (nu), ...]
+  for (int i = 0; i < m.n_functions; ++i)
+    if (!m.functions[i].name) bad_entry(name, "function " + std::to_string(i) + " has no name");
+  // the parameter sizes and the aux channels are what cl_rhs_aux takes and returns; every
+  // closed-loop function must then agree (cl_* inputs: x, ref, road, p, pm, pc, pe, hold)
+  {
+    const int fi = m.find("cl_rhs_aux");
+    if (fi < 0) bad_entry(name, "the function table lacks cl_rhs_aux");
+    const FunctionEntry& f = m.functions[fi];
+    if (f.n_in != 8 || f.n_out != 2 || !f.in_sizes || !f.out_rows)
+      bad_entry(name, "cl_rhs_aux has n_in " + std::to_string(f.n_in) + ", n_out " +
+                          std::to_string(f.n_out) + "; the core expects 8 and 2");
+    m.np = f.in_sizes[3];
+    m.npc = f.in_sizes[5];
+    m.npe = f.in_sizes[6];
+    m.naux = f.out_rows[1];
+  }
+  const std::vector<int> cl_in = {m.nx,    4 * m.m, 3 * m.ny, m.np,
+                                  m.np,    m.npc,   m.npe,    1 + m.nslow};
+  m.f_rhs[0] = expect_function(m, "cl_rhs", cl_in, {m.nx});
+  m.f_rhs[1] = expect_function(m, "cl_rhs_rigid", cl_in, {m.nx});
+  m.f_rhs[2] = expect_function(m, "cl_rhs_nominal", cl_in, {m.nx});
+  m.f_rhs_aux[0] = expect_function(m, "cl_rhs_aux", cl_in, {m.nx, m.naux});
+  m.f_rhs_aux[1] = expect_function(m, "cl_rhs_rigid_aux", cl_in, {m.nx, m.naux});
+  m.f_rhs_aux[2] = expect_function(m, "cl_rhs_nominal_aux", cl_in, {m.nx, m.naux});
+  m.f_init = expect_function(m, "cl_init", cl_in, {m.m});
+  m.f_qdot = expect_function(m, "qdot", {m.nq, m.nv, m.np}, {m.nq});
+  // the zero-order hold reads u from the aux channels: it is required
+  if (e.aux_u < 0 || e.aux_u + m.nslow > m.naux)
+    bad_entry(name, "entry offset aux_u = " + std::to_string(e.aux_u) + ": the " +
+                        std::to_string(m.nslow) + " torque channels must lie in the " +
+                        std::to_string(m.naux) + " aux channels");
+  expect_offset(m, "aux_contact", e.aux_contact, 0, m.naux);
+  expect_offset(m, "aux_sigma_min", e.aux_sigma_min, 0, m.naux);
+  expect_offset(m, "pc_k_m", e.pc_k_m, 0, m.npc);
+  m.aux_u = e.aux_u;
+  m.aux_contact = e.aux_contact;
+  m.aux_sigma_min = e.aux_sigma_min;
+  m.pc_k_m = e.pc_k_m;
   for (int i = 0; i < m.n_functions; ++i) {
     int a, r, iw, w;
     m.functions[i].work(&a, &r, &iw, &w);
@@ -137,18 +210,31 @@ const Model& get_model(const std::string& name) {
 
 const Model& load_model_library(const std::string& path) {
   // RTLD_LOCAL: two builds of one model (same symbol names) can live in one process.
-  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-  if (!handle) {
+  void* raw = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!raw) {
     const char* err = dlerror();
     throw std::runtime_error("cannot load model library " + path + ": " + (err ? err : "?"));
   }
+  // closed on every failure path; released (never closed) once the model is registered
+  std::unique_ptr<void, int (*)(void*)> handle(raw, &dlclose);
   using EntryFn = const ModelEntry* (*)();
-  auto fn = reinterpret_cast<EntryFn>(dlsym(handle, SMIC_MODEL_ENTRY_SYMBOL));
-  if (!fn)
+  auto fn = reinterpret_cast<EntryFn>(dlsym(raw, SMIC_MODEL_ENTRY_SYMBOL));
+  if (!fn) {
+    // name the ABI the library was built for, if it is a smic model of another version
+    for (int v = 1; v < SMIC_MODEL_ABI_VERSION + 16; ++v) {
+      const std::string sym = SMIC_MODEL_ENTRY_PREFIX + std::to_string(v);
+      if (v != SMIC_MODEL_ABI_VERSION && dlsym(raw, sym.c_str()))
+        throw std::runtime_error(
+            "model library " + path + " was built for model ABI v" + std::to_string(v) +
+            " (it exports " + sym + "); this smic reads ABI v" +
+            std::to_string(SMIC_MODEL_ABI_VERSION) +
+            ": rebuild it with smic.compile_model(..., force=True)");
+    }
     throw std::runtime_error("model library " + path + " does not export " +
-                             SMIC_MODEL_ENTRY_SYMBOL + " (not a smic model, or another ABI)");
+                             SMIC_MODEL_ENTRY_SYMBOL + " (not a smic model library)");
+  }
   const ModelEntry* e = fn();
-  if (!e || !e->name) throw std::runtime_error("model library " + path + ": empty model entry");
+  if (!e) throw std::runtime_error("model library " + path + ": null model entry");
   Model model = build_model(*e, path);
   if (find_builtin(model.name))
     throw std::invalid_argument("model library " + path + ": '" + model.name +
@@ -157,6 +243,7 @@ const Model& load_model_library(const std::string& path) {
   if (const Model* old = find_runtime(model.name))
     if (content_hash(old->manifest) == content_hash(model.manifest)) return *old;
   runtime().push_back(std::move(model));
+  handle.release();  // never unloaded: results, Data and other threads may still run its code
   return runtime().back();
 }
 

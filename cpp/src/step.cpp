@@ -74,8 +74,12 @@ void reset(const Model& model, Data& d, const double* x0) {
   eval_reference(model, d, 0.0);
   eval_road(model, d, 0.0);
   // d.k1 (nx >= m) is scratch between steps
-  if (call_cl(model, d, model.f_init, d.x.data(), d.k1.data(), nullptr))
-    for (int i = 0; i < m; ++i) d.x[nqv + i] = d.k1[i];
+  if (!call_cl(model, d, model.f_init, d.x.data(), d.k1.data(), nullptr)) {
+    d.status = Status::kInitError;  // `run` then takes no step and records nothing
+    d.fail_step = 0;
+    return;
+  }
+  for (int i = 0; i < m; ++i) d.x[nqv + i] = d.k1[i];
 }
 
 Status step(const Model& model, Data& d) {
@@ -147,6 +151,7 @@ eval_error:
 std::int64_t run(const Model& model, Data& d, std::int64_t nsteps, int sample_every,
                  SampleSink& sink, const std::atomic<bool>* cancel) {
   std::int64_t samples = 0;
+  if (d.status != Status::kOk) return 0;  // e.g. kInitError from reset
   // aux into d.aux with d.k4 as the (unused) derivative: both are scratch between steps
   auto sample = [&]() -> bool {
     // the state itself first (a non-finite initial state is caught before any step), then the
@@ -172,13 +177,14 @@ std::int64_t run(const Model& model, Data& d, std::int64_t nsteps, int sample_ev
     // in the worst direction: below the configured ratio the run stops (a singular J with
     // k_m = 0 has r = 0)
     if (d.min_dls_ratio > 0.0) {
-      const double s = d.aux[d.dls_sigma], s2 = s * s, den = s2 + d.pc[d.dls_k_m];
+      const double s = d.aux[model.aux_sigma_min], s2 = s * s;
+      const double den = s2 + d.pc[model.pc_k_m];
       const double r = den > 0.0 ? s2 / den : 0.0;
       if (r < d.min_dls_ratio) {
         d.status = Status::kIllConditioned;
         d.fail_step = d.nstep;
         d.fail_time = d.t;
-        d.fail_index = model.nx + d.dls_sigma;
+        d.fail_index = model.nx + model.aux_sigma_min;
         d.fail_value = s;
         return true;
       }

@@ -6,6 +6,8 @@ from types import MappingProxyType
 
 import numpy as np
 
+from . import _core
+
 
 class SimResult:
     """The result of one run.
@@ -56,7 +58,7 @@ class SimResult:
     def from_core(cls, model, cfg, meta, out) -> "SimResult":
         from . import __version__
 
-        ok = out["status"] == 0
+        ok = out["status"] == _core.Status.OK
         names = model.channels
         fail = None
         if ok:
@@ -73,7 +75,7 @@ class SimResult:
                     f"(t = {out['time'][-1] if len(out['time']) else 0:.6g} s) is kept.")
             where = (f"{out['status_name']} at step {out['fail_step']} "
                      f"(t = {out['fail_time']:.6g} s) in {comp} = {fail['value']!r}")
-            if out["status"] == 4:  # ill-conditioned task Jacobian: r of the recorded sigma_min
+            if out["status"] == _core.Status.ILL_CONDITIONED:  # r of the recorded sigma_min
                 s2, k_m = fail["value"] ** 2, cfg.controller.k_m
                 fail["dls_ratio"] = s2 / (s2 + k_m) if s2 + k_m > 0 else 0.0
                 msg = (f"{where}: the damped pseudo-inverse delivers only r = s^2 / (s^2 + k_m) "

@@ -22,10 +22,6 @@ from .models import Model, get_model
 from .result import SimResult
 from .stability import check_dt
 
-_INTEGRATORS = {"rk4": 0, "heun": 1, "semi_implicit_euler": 2}
-_ROAD = {"none": 0, "step": 1, "sine": 2}
-_PLANT = {"flexible": 0, "rigid": 1}
-
 # ---- memos of the pure, per-configuration work of a run (Python overhead, issue 6) ----------
 # Keys are exact values (parameter bytes, tuples of the frozen config fields); cached arrays are
 # never handed out without a copy, so results stay bit-identical to an uncached run.
@@ -59,38 +55,42 @@ def _packed_controller(model: Model, c, secondary) -> np.ndarray:
     return _memo(_CONTROLLERS, key, lambda: pack_controller(model, c, secondary)).copy()
 
 
-@dataclass
 class RunInputs:
-    """Everything the core needs for one run (arrays are float64, C-contiguous)."""
+    """The inputs of one run: the core's :class:`smic._core.RunOptions` plus Python-only ``meta``.
 
-    p: np.ndarray
-    pm: np.ndarray
-    pc: np.ndarray
-    pe: np.ndarray
-    ref_x0: np.ndarray
-    ref_v0: np.ndarray
-    blends: np.ndarray
-    F_d: np.ndarray
-    road_kind: int
-    road_amp: np.ndarray
-    road_t0: float
-    road_freq: float
-    x0: np.ndarray
-    dt: float
-    nsteps: int
-    record_every: int
-    integrator: int
-    plant: int
-    control: int
-    hold_every: int
-    u_fixed: np.ndarray
-    state_bound: float
-    nominal: bool
-    min_dls_ratio: float  # ill-conditioned task Jacobian check (status 4); 0: off
-    meta: dict
+    Attribute access reads the options (``run.p``, ``run.dt``, ``run.control``: read-only
+    float64 arrays, numbers and ``_core`` enums); the field list is the C++ one
+    (``_core.RunOptions.fields``), never restated here.
 
-    def core_kwargs(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k != "meta"}
+    Parameters
+    ----------
+    options : smic._core.RunOptions
+        Every input of the core (parameter vectors, references, road, x0, dt, nsteps, ...).
+    meta : dict
+        Provenance and the constants of the metrics (``smic.metrics``), not seen by the core.
+    """
+
+    __slots__ = ("options", "meta")
+
+    def __init__(self, options: _core.RunOptions, meta: dict):
+        self.options = options
+        self.meta = meta
+
+    def __getattr__(self, name: str):
+        if name in _core.RunOptions.fields:
+            return getattr(self.options, name)
+        raise AttributeError(f"RunInputs has no attribute {name!r}; the run's options are "
+                             f"{', '.join(_core.RunOptions.fields)}, plus meta")
+
+    def replace(self, **changes) -> "RunInputs":
+        """A copy with some option fields changed (``run.replace(control=...)``)."""
+        options = self.options.copy()
+        for name, value in changes.items():
+            if name not in _core.RunOptions.fields:
+                raise AttributeError(f"RunInputs.replace: {name!r} is not a RunOptions field; "
+                                     f"fields: {', '.join(_core.RunOptions.fields)}")
+            setattr(options, name, value)
+        return RunInputs(options, self.meta)
 
 
 def pack_controller(model: Model, c, secondary=()) -> np.ndarray:
@@ -242,14 +242,17 @@ def prepare(cfg: Config) -> RunInputs:
     row0 = cfg.task.reference[0]
     if row0.stop_at is not None:
         meta["x_target"] = row0.stop_at
-    return RunInputs(
+    options = _core.RunOptions(
         p=p, pm=pm, pc=_packed_controller(model, cfg.controller, cfg.task.secondary), pe=pe,
         ref_x0=ref_x0, ref_v0=ref_v0,
         blends=np.array(blends, dtype=float).reshape(-1, 5), F_d=np.array(cfg.task.F_d),
-        road_kind=_ROAD[road.kind], road_amp=np.full(ny, road.amplitude), road_t0=road.t0,
-        road_freq=road.frequency, x0=np.concatenate([q0, qd0]), dt=sim.dt, nsteps=nsteps,
-        record_every=sim.record_every, integrator=_INTEGRATORS[sim.integrator],
-        plant=_PLANT[sim.plant], control=1 if sim.control_period > 0 else 0,
+        # config values are the enum names in lower case ("rk4", "rigid", "sine")
+        road_kind=_core.RoadKind[road.kind.upper()], road_amp=np.full(ny, road.amplitude),
+        road_t0=road.t0, road_freq=road.frequency, x0=np.concatenate([q0, qd0]), dt=sim.dt,
+        nsteps=nsteps, record_every=sim.record_every,
+        integrator=_core.Integrator[sim.integrator.upper()],
+        plant=_core.PlantVariant[sim.plant.upper()],
+        control=_core.ControlMode.ZOH if sim.control_period > 0 else _core.ControlMode.CONTINUOUS,
         hold_every=hold_every, u_fixed=np.zeros(model.nslow), state_bound=sim.state_bound,
         # the fused nominal variant shares the dynamics of plant and controller (fast path)
         nominal=(sim.plant == "flexible" and not cfg.controller.model
@@ -257,8 +260,8 @@ def prepare(cfg: Config) -> RunInputs:
                  and cfg.controller.fast == "none" and cfg.controller.law == "smic"
                  and not cfg.task.secondary),
         min_dls_ratio=sim.min_dls_ratio,
-        meta=meta,
     )
+    return RunInputs(options, meta)
 
 
 @dataclass
@@ -318,14 +321,14 @@ def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
     run = entry.run
     model = get_model(cfg.model)
     if u_fixed is not None:
-        run = dataclasses.replace(run, u_fixed=model._vec("u_fixed", u_fixed, model.nslow),
-                                  control=2)
+        run = run.replace(u_fixed=model._vec("u_fixed", u_fixed, model.nslow),
+                          control=_core.ControlMode.FIXED)
     # before the run: StabilityWarning if dt is near the integrator's limit (smic.stability);
     # a check that passed silently is not repeated for the same Config object
     dt_key = None if u_fixed is None else run.u_fixed.tobytes()
     if dt_key not in entry.dt_ok and not check_dt(cfg, run, stacklevel=3):
         entry.dt_ok.add(dt_key)
-    out = _core.simulate(_core.get_model(cfg.model), **run.core_kwargs())
+    out = _core.simulate(_core.get_model(cfg.model), run.options)
     # the cached meta is shared between runs of one Config: give each result its own lists
     meta = {k: (list(v) if isinstance(v, list) else v) for k, v in run.meta.items()}
     result = SimResult.from_core(model, cfg, meta, out)

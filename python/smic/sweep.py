@@ -59,9 +59,8 @@ if tuple(METRICS) != tuple(_core.METRIC_NAMES):  # pragma: no cover - build cons
     raise ImportError(f"smic._core metrics {_core.METRIC_NAMES} do not match smic.sweep's "
                       f"{tuple(METRICS)}; rebuild smic")
 
-_STATUS = {0: "ok", 1: "non-finite state", 2: "state bound exceeded",
-           3: "generated function error", 4: "ill-conditioned task Jacobian",
-           _core.RUN_CANCELLED: "cancelled"}
+# status code -> description: the core's (one source: smic._core.Status) plus the sweep's own
+_STATUS = {int(s): _core.status_text(s) for s in _core.Status}
 _CONFIG_ERROR = -1  # status code of a point whose configuration is invalid
 _PREPARE_ERROR = -2  # status code of a point whose inputs could not be computed (prepare)
 _STATUS[_CONFIG_ERROR] = "config error"
@@ -422,7 +421,7 @@ class _Raw:
 
     def __init__(self, n, want_traj):
         self.metrics = np.full((n, len(METRICS)), np.nan)
-        self.status = np.full(n, _core.RUN_CANCELLED, dtype=np.int64)
+        self.status = np.full(n, _core.Status.CANCELLED, dtype=np.int64)
         self.nstep = np.zeros(n, dtype=np.int64)
         self.fail_step = np.full(n, -1, dtype=np.int64)
         self.fail_time = np.full(n, np.nan)
@@ -448,14 +447,14 @@ def _collect(job, entries, raw: _Raw, model, traj_every):
         raw.status[i] = st
         raw.metrics[i] = res["metrics"][j]
         raw.nstep[i] = res["nstep"][j]
-        if st not in (0, _core.RUN_CANCELLED):
+        if st not in (_core.Status.OK, _core.Status.CANCELLED):
             raw.fail_step[i] = res["fail_step"][j]
             raw.fail_time[i] = res["fail_time"][j]
             raw.message[i] = _fail_message(model, st, int(res["fail_step"][j]),
                                            float(res["fail_time"][j]),
                                            int(res["fail_index"][j]),
                                            float(res["fail_value"][j]))
-        elif st == _core.RUN_CANCELLED and res["nstep"][j] > 0:
+        elif st == _core.Status.CANCELLED and res["nstep"][j] > 0:
             raw.message[i] = f"cancelled after {int(res['nstep'][j])} steps"
         if raw.traj is not None:
             raw.traj[i] = (cfg, meta, _core_out(model, job.trajectory(j), res, j))
@@ -467,7 +466,8 @@ def _core_out(model, tr, res, j) -> dict:
     state = np.full(model.nq + model.nv + 2 * model.m, np.nan)
     if 0 <= idx < len(state):  # idx >= nx names an aux channel (non-finite output)
         state[idx] = res["fail_value"][j]
-    return {"time": tr["time"], "data": tr["data"], "status": int(res["status"][j]),
+    return {"time": tr["time"], "data": tr["data"],
+            "status": _core.Status(int(res["status"][j])),
             "status_name": _STATUS.get(int(res["status"][j]), "?"),
             "fail_step": int(res["fail_step"][j]), "fail_time": float(res["fail_time"][j]),
             "fail_index": idx, "fail_state": state, "fail_value": float(res["fail_value"][j]),
@@ -540,7 +540,7 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
                     raw.message[pos] = f"{type(exc).__name__}: {exc}"
                     done_before[0] += 1
                     continue
-                job.add(run.core_kwargs(), _metric_params(run.meta, names["n_axis"]))
+                job.add(run.options, _metric_params(run.meta, names["n_axis"]))
                 entries.append((pos, cfg if keep_cfg else None, run.meta if keep_cfg else None))
             if running is not None:
                 finish(running)
@@ -820,11 +820,11 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
         if name in metrics:
             df[name] = raw.metrics[:, k]
     df["status"] = [_STATUS.get(int(s), f"status {int(s)}") for s in raw.status]
-    df["success"] = raw.status == 0
+    df["success"] = raw.status == _core.Status.OK
     df["steps"] = raw.nstep
     df["fail_step"] = raw.fail_step
     df["fail_time"] = raw.fail_time
-    df["message"] = [m or ("cancelled before it started" if s == _core.RUN_CANCELLED else "")
+    df["message"] = [m or ("cancelled before it started" if s == _core.Status.CANCELLED else "")
                      for m, s in zip(raw.message, raw.status)]
     df.index.name = "run"
     units = metric_units(model)
@@ -845,7 +845,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
         "backend": backend,
         "threads": nthreads,
         "n_runs": int(design.n),
-        "n_failed": int(np.sum(raw.status != 0)),
+        "n_failed": int(np.sum(raw.status != _core.Status.OK)),
         "interrupted": bool(interrupted),
         "wall_time_s": wall,
     })

@@ -19,25 +19,16 @@
 
 namespace smic {
 
-/// Batch-level status of a run: the values of `Status` plus runs stopped by cancellation.
-constexpr int kRunCancelled = 100;
-
-/// Everything one run of a batch needs.  `config` carries only the configuration part of a
-/// Data (its scratch is left empty); `configure` copies it into a worker's Data.
+/// Everything one run of a batch needs: its options (validated by `BatchJob::add`, copied
+/// into a worker's Data by `configure`) and the per-run constants of the metrics.
 struct RunConfig {
-  Data config;                ///< configuration fields (p, pm, pc, ..., state_bound)
-  std::vector<double> x0;     ///< initial [q, v] (nq + nv)
-  std::int64_t nsteps = 0;    ///< steps of the run
-  int record_every = 1;       ///< sampling period of metrics and trajectory [steps]
-  MetricParams metric;        ///< per-run constants of the metrics
+  RunOptions options;
+  MetricParams metric;
 };
-
-/// Copy the configuration fields of `src` into `dst` (no reallocation when sizes match).
-void configure(const Data& src, Data& dst);
 
 /// Outcome of one run of a batch.
 struct RunOutput {
-  int status = kRunCancelled;     ///< Status value, or kRunCancelled (also: never started)
+  Status status = Status::kCancelled;  ///< kCancelled also for a run that never started
   std::int64_t nstep = 0;         ///< steps taken
   std::int64_t fail_step = -1;    ///< step of the failure, -1 if none
   double fail_time = 0.0;         ///< time of the failed state [s]
@@ -71,7 +62,7 @@ class BatchJob {
   /// Wait until every worker has finished.
   void wait();
   /// Ask the workers to stop: the runs in progress stop within 64 steps, the others do not
-  /// start; their status is kRunCancelled.
+  /// start; their status is Status::kCancelled.
   void cancel() { cancel_.store(true, std::memory_order_relaxed); }
   bool cancelled() const { return cancel_.load(std::memory_order_relaxed); }
   /// Runs finished so far (any status).

@@ -37,7 +37,11 @@ struct Model {
   int npc = 0;            // controller parameter vector size
   int npe = 0;            // environment parameter vector size
   int dim_ee = 0;         // end-effector position axes
-  int aux_u = 0;          // offset of the applied torque u in the aux channels
+  // offsets written by the generator into the model's entry (ABI v2); -1 where absent
+  int aux_u = -1;          // aux index of the applied torque u (nslow channels)
+  int aux_contact = -1;    // aux index of the contact force f.contact
+  int aux_sigma_min = -1;  // aux index of jac.sigma_min (the DLS check)
+  int pc_k_m = -1;         // offset of k_m in pc (the DLS check)
   const FunctionEntry* functions = nullptr;  // table of generated functions
   int n_functions = 0;
   // indices of the hot-path functions in `functions`
@@ -69,7 +73,10 @@ bool is_builtin_model(const std::string& name);
 /// Loading the same content again returns the model already registered; a library with the
 /// name of a registered runtime model but other content becomes what get_model(name) returns
 /// (models handed out before keep working: libraries are never unloaded).
-/// @throws std::runtime_error if the library cannot be loaded or speaks another ABI,
+/// The library is closed again on every failure.
+/// @throws std::runtime_error if the library cannot be loaded, was built for another model
+///         ABI, or its entry or function table does not match what the core expects (struct
+///         size, function inputs / outputs and their sizes, offsets);
 ///         std::invalid_argument if it is named like a built-in model.
 const Model& load_model_library(const std::string& path);
 

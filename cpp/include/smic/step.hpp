@@ -14,7 +14,8 @@ namespace smic {
 bool rhs(const Model& model, Data& data, double t, const double* x, double* xdot, double* aux);
 
 /// Set the initial state: `x0` holds [q, qd] (2 nq); the compensator starts on the sliding
-/// surface (Z_c(0) = -F2^-1(e_dot + F1 e), spec §1.10) and I_s(0) = 0.  Resets time and status.
+/// surface (Z_c(0) = -F2^-1(e_dot + F1 e), spec §1.10) and I_s(0) = 0.  Resets time and status;
+/// if cl_init reports an error the status is kInitError (fail_step 0) and `run` takes no step.
 void reset(const Model& model, Data& data, const double* x0);
 
 /// Advance `data` by one step of `data.dt` with `data.integrator`.  THE step: every path
@@ -34,7 +35,9 @@ class SampleSink {
 /// and every `sample_every` steps into `sink`.  Stops at the first failure (the failing state
 /// is not sampled; data.fail_* say where; an aux evaluation error sets kEvalError at that
 /// step; a non-finite aux channel kNonFinite and, with data.min_dls_ratio > 0, a DLS ratio
-/// below it kIllConditioned, both at the sampled step, which is then not handed on).  If `cancel` is non-null it is polled every 64 steps and the run stops early when it
+/// below it kIllConditioned, both at the sampled step, which is then not handed on).  A Data
+/// whose status is not kOk on entry (kInitError from reset) is left as is: no step, no sample.
+/// If `cancel` is non-null it is polled every 64 steps and the run stops early when it
 /// is set (status stays kOk, data.nstep < nsteps).  Returns the number of samples taken.
 std::int64_t run(const Model& model, Data& data, std::int64_t nsteps, int sample_every,
                  SampleSink& sink, const std::atomic<bool>* cancel = nullptr);
