@@ -21,7 +21,7 @@ from smic import _core
 from smic.exceptions import ConfigError, SimulationError
 
 STATUS = "ill-conditioned task Jacobian"
-CODE = 4
+CODE = _core.Status.ILL_CONDITIONED
 
 
 def dls_ratio(s, k_m):
@@ -103,7 +103,7 @@ def test_record_every_keeps_the_samples_before_the_failed_one(reach_cfg, uncheck
 def test_core_status_code_and_initial_sample(reach_cfg):
     """A threshold above r(0) fails at step 0 with nothing recorded (like a NaN initial state)."""
     run = smic.prepare(reach_cfg.replace({"sim.min_dls_ratio": 0.999}))
-    out = _core.simulate(_core.get_model("model1"), **run.core_kwargs())
+    out = _core.simulate(_core.get_model("model1"), run.options)
     assert out["status"] == CODE and out["status_name"] == STATUS
     assert out["fail_step"] == 0 and out["fail_time"] == 0.0 and len(out["time"]) == 0
     m = smic.get_model("model1")
@@ -264,14 +264,12 @@ def test_sweep_reports_status_4_per_run_and_continues(reach_cfg, unchecked):
 def test_batch_binding_knows_the_input(reach_cfg):
     run = smic.prepare(reach_cfg.replace({"sim.min_dls_ratio": 0.5}))
     job = _core.BatchJob(_core.get_model("model1"), {}, 0)
-    job.add(run.core_kwargs(), {})
-    kw = run.core_kwargs()
-    kw.pop("min_dls_ratio")  # optional, like nominal: 0 = off
-    job.add(kw, {})
+    job.add(run.options, {})
+    job.add(run.replace(min_dls_ratio=0.0).options, {})  # 0 = off
     job.start(1)
     job.wait()
     res = job.results()
-    assert list(res["status"]) == [CODE, 0]
+    assert list(res["status"]) == [CODE, _core.Status.OK]
 
 
 # --------------------------------------------------------------------------- validation
@@ -307,7 +305,7 @@ def test_min_dls_ratio_round_trips_through_toml(tmp_path):
 
 @pytest.mark.parametrize("bad", [-0.1, 1.0, math.nan])
 def test_core_rejects_bad_min_dls_ratio(reach_cfg, bad):
-    kw = smic.prepare(reach_cfg).core_kwargs()
-    kw["min_dls_ratio"] = bad
-    with pytest.raises(ValueError, match=r"min_dls_ratio must be in \[0, 1\) \(0: off\)"):
-        _core.simulate(_core.get_model("model1"), **kw)
+    options = smic.prepare(reach_cfg).replace(min_dls_ratio=bad).options
+    with pytest.raises(ValueError, match=r"RunOptions.min_dls_ratio = .*: must be in \[0, 1\) "
+                                         r"\(0: off\)"):
+        _core.simulate(_core.get_model("model1"), options)

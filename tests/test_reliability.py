@@ -271,36 +271,75 @@ def test_inertia_that_makes_M_indefinite_is_rejected(model1, wall):
     check_inertia(model1, wall.sim.q0, dict(wall.plant))  # the real model passes
 
 
+def _with(options, **changes):
+    """A copy of ``options`` with some fields changed."""
+    out = options.copy()
+    for name, value in changes.items():
+        setattr(out, name, value)
+    return out
+
+
+def _with_record(options, name, value):
+    """A copy with one record of the text serialisation replaced (values the typed setters
+    refuse, e.g. an integrator code 7, can still reach the core this way)."""
+    lines = [f"{name} 1 {value}" if ln.split()[0] == name else ln
+             for ln in options.to_text().splitlines()]
+    return _core.RunOptions.from_text("\n".join(lines))
+
+
 def test_core_shape_errors_are_exceptions_not_aborts(wall):
-    """The binding checks every array and index; bad input raises, the process lives on."""
+    """RunOptions and simulate check every array and index; bad input raises naming the
+    field, the value and what is allowed; the process lives on."""
     run = smic.prepare(short(wall, 0.01))
     cm = _core.get_model("model1")
-    good = run.core_kwargs()
+    good = run.options
     cases = [
-        (dict(p=good["p"][:-1]), ValueError, "p: expected a 1-D array of 11 values, got 10"),
-        (dict(pc=good["pc"].reshape(1, -1)), ValueError, "in 2 dimension"),
-        (dict(x0=good["x0"][:-1]), ValueError, "x0: expected a 1-D array of 8 values"),
-        (dict(blends=np.zeros((1, 3))), ValueError, "blends: expected shape"),
-        (dict(blends=np.array([[9, 0, 1, 1, 0.0]])), ValueError, "Blend.row 9 outside [0, 3)"),
-        (dict(blends=np.array([[0, 0, 1, 0, 0.0]])), ValueError, "Blend.T must be > 0"),
-        (dict(blends=np.array([[0, 0, 1, 1, 3.0]])), ValueError, "Blend.kind must be 0"),
-        (dict(integrator=7), ValueError, "integrator must be 0, 1 or 2"),
-        (dict(plant=3), ValueError, "plant must be 0 or 1"),
-        (dict(control=-1), ValueError, "control must be 0, 1 or 2"),
-        (dict(road_kind=5), ValueError, "road_kind must be 0, 1 or 2"),
-        (dict(nsteps=-1), ValueError, "nsteps must be >= 0"),
-        (dict(record_every=0), ValueError, "record_every must be >= 1"),
-        (dict(dt=0.0), ValueError, "Data.dt must be finite and > 0"),
-        (dict(dt=math.nan), ValueError, "Data.dt must be finite and > 0"),
-        (dict(hold_every=0), ValueError, "Data.hold_every must be >= 1"),
-        (dict(p=np.array(["a"] * 11)), TypeError, "incompatible function arguments"),
-        (dict(record_every=2**40), TypeError, "incompatible function arguments"),
-        (dict(nsteps=2**62, record_every=1), (ValueError, MemoryError), ""),
+        (lambda: _with(good, p=good.p[:-1]), ValueError,
+         "RunOptions.p has 10 values; model model1 needs np = 11"),
+        (lambda: _with(good, pc=good.pc.reshape(1, -1)), ValueError,
+         "RunOptions.pc: expected a 1-D array, got 2 dimension(s)"),
+        (lambda: _with(good, x0=good.x0[:-1]), ValueError,
+         "RunOptions.x0 has 7 values; model model1 needs nq + nv = 8"),
+        (lambda: _with(good, blends=np.zeros((1, 3))), ValueError, "RunOptions.blends: expected shape"),
+        (lambda: _with(good, blends=np.array([[0.5, 0, 1, 1, 0.0]])), ValueError,
+         "RunOptions.blends[0].row = 0.5: must be an integer"),
+        (lambda: _with(good, blends=np.array([[9, 0, 1, 1, 0.0]])), ValueError,
+         "RunOptions.blends[0].row = 9: must be a task row in [0, 3)"),
+        (lambda: _with(good, blends=np.array([[0, 0, 1, 0, 0.0]])), ValueError,
+         "RunOptions.blends[0].T = 0: must be > 0"),
+        (lambda: _with(good, blends=np.array([[0, 0, 1, 1, 3.0]])), ValueError,
+         "RunOptions.blends[0].kind = 3: must be 0 (velocity blend) or 1"),
+        (lambda: _with_record(good, "integrator", 7), ValueError,
+         "RunOptions.integrator = 7: must be one of Integrator.RK4 (0)"),
+        (lambda: _with_record(good, "plant", 3), ValueError,
+         "RunOptions.plant = 3: must be one of PlantVariant.FLEXIBLE (0), RIGID (1)"),
+        (lambda: _with_record(good, "control", -1), ValueError,
+         "RunOptions.control = -1: must be one of ControlMode.CONTINUOUS (0)"),
+        (lambda: _with_record(good, "road_kind", 5), ValueError,
+         "RunOptions.road_kind = 5: must be one of RoadKind.NONE (0)"),
+        (lambda: _core.RunOptions.from_text("dt 2 1e-4"), ValueError,
+         "RunOptions:1: record 'dt' announces 2 values, has 1"),
+        (lambda: _core.RunOptions.from_text("dtt 1 1e-4"), ValueError,
+         "record 'dtt': not a RunOptions field"),
+        (lambda: _with(good, nsteps=-1), ValueError, "RunOptions.nsteps = -1: must be >= 0"),
+        (lambda: _with(good, record_every=0), ValueError,
+         "RunOptions.record_every = 0: must be >= 1"),
+        (lambda: _with(good, dt=0.0), ValueError, "RunOptions.dt = 0: must be finite and > 0"),
+        (lambda: _with(good, dt=math.nan), ValueError,
+         "RunOptions.dt = nan: must be finite and > 0"),
+        (lambda: _with(good, hold_every=0), ValueError, "RunOptions.hold_every = 0: must be >= 1"),
+        (lambda: _with(good, state_bound=math.nan), ValueError,
+         "RunOptions.state_bound = nan: must be > 0"),
+        (lambda: _with(good, integrator=2), TypeError, "incompatible function arguments"),
+        (lambda: _with(good, p=np.array(["a"] * 11)), (TypeError, ValueError), ""),
+        (lambda: _with(good, record_every=2**40), TypeError, "incompatible function arguments"),
+        (lambda: _with(good, nsteps=2**62, record_every=1), (ValueError, MemoryError), ""),
+        (lambda: _core.RunOptions(nstep=1), TypeError, "RunOptions: unknown field 'nstep'"),
     ]
-    for change, err, needle in cases:
+    for make, err, needle in cases:
         with pytest.raises(err) as exc:
-            _core.simulate(cm, **{**good, **change})
-        assert needle in str(exc.value), (change, str(exc.value))
+            _core.simulate(cm, make())
+        assert needle in str(exc.value), (needle, str(exc.value))
     with pytest.raises(KeyError, match="registered models: model1"):
         _core.get_model("nope")
     with pytest.raises(ValueError, match="M: input 0 must have 4 values, got 3"):
@@ -309,8 +348,8 @@ def test_core_shape_errors_are_exceptions_not_aborts(wall):
         cm.eval("M", [np.zeros(4)])
     with pytest.raises(KeyError, match="has no function 'MM'"):
         cm.eval("MM", [])
-    out = _core.simulate(cm, **good)  # still alive and right
-    assert out["status"] == 0 and out["data"].shape[0] == run.nsteps // run.record_every + 1
+    out = _core.simulate(cm, good)  # still alive and right
+    assert out["status"] == _core.Status.OK and out["data"].shape[0] == run.nsteps // run.record_every + 1
 
 
 # =========================================================================== numerical failure
@@ -363,10 +402,9 @@ def test_non_finite_state_status(wall):
     cfg = short(wall, 0.01, **{"sim.record_every": 1})
     run = smic.prepare(cfg)
     model = smic.get_model("model1")
-    kw = run.core_kwargs()
-    kw["x0"] = kw["x0"].copy()
-    kw["x0"][model.nq + 1] = math.nan  # qd.x
-    out = _core.simulate(_core.get_model("model1"), **kw)
+    x0 = run.x0.copy()
+    x0[model.nq + 1] = math.nan  # qd.x
+    out = _core.simulate(_core.get_model("model1"), run.replace(x0=x0).options)
     r = SimResult.from_core(model, cfg, run.meta, out)
     assert not r.success and r.status == "non-finite state"
     assert r.fail["step"] == 0 and r.fail["time"] == 0.0
@@ -675,10 +713,9 @@ for name in smic.list_scenarios():
     r = smic.simulate(smic.scenario(name).replace({"sim.t_final": 0.3}))
     assert r.success and np.all(np.isfinite(r.data)), name
 run = smic.prepare(smic.scenario("model1-wall").replace({"sim.t_final": 0.01}))
-kw = run.core_kwargs()
-for change in (dict(p=kw["p"][:-1]), dict(blends=np.zeros((1, 3))), dict(dt=0.0)):
+for change in (dict(p=run.p[:-1]), dict(blends=np.zeros((1, 3))), dict(dt=0.0)):
     try:
-        smic._core.simulate(smic._core.get_model("model1"), **{**kw, **change})
+        smic._core.simulate(smic._core.get_model("model1"), run.replace(**change).options)
         raise SystemExit("accepted bad input")
     except ValueError:
         pass

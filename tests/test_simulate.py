@@ -129,11 +129,9 @@ def test_nominal_fast_path_equals_general_variant():
     cfg = smic.scenario("model1-wall")
     run = smic.prepare(cfg)
     assert run.nominal
-    kw = run.core_kwargs()
-    a = smic._core.simulate(smic._core.get_model("model1"), **kw)
-    kw["nominal"] = False
-    b = smic._core.simulate(smic._core.get_model("model1"), **kw)
-    assert a["status"] == b["status"] == 0
+    a = smic._core.simulate(smic._core.get_model("model1"), run.options)
+    b = smic._core.simulate(smic._core.get_model("model1"), run.replace(nominal=False).options)
+    assert a["status"] == b["status"] == smic._core.Status.OK
     np.testing.assert_allclose(a["data"], b["data"], rtol=1e-9, atol=1e-11)
     assert not smic.prepare(cfg.replace({"controller.model.m2": 1.1})).nominal
     assert not smic.prepare(cfg.replace({"controller.law": "impedance"})).nominal

@@ -216,15 +216,16 @@ def test_bad_sweep_input_names_the_field():
         smic.sweep(cfg, points=[{"plant.k": 1.0}, {"plant.m2": 1.0}])
 
 
-def test_batch_job_rejects_unknown_core_inputs():
-    """A new input of _core.simulate cannot be silently ignored by the batch runner."""
+def test_batch_job_takes_the_run_options_of_a_single_run():
+    """A batch run takes the very RunOptions of _core.simulate, validated the same way."""
     run = smic.prepare(smic.scenario("model1-wall"))
     job = smic._core.BatchJob(smic._core.get_model("model1"), {"force": 16})
-    job.add(run.core_kwargs(), {})
-    with pytest.raises(ValueError, match="unknown run input 'extra'"):
-        job.add(dict(run.core_kwargs(), extra=1), {})
-    with pytest.raises(ValueError, match="p: expected a 1-D array of"):
-        job.add(dict(run.core_kwargs(), p=np.zeros(3)), {})
+    job.add(run.options, {})
+    with pytest.raises(TypeError):
+        job.add({"p": run.p}, {})  # no keyword dicts: one typed contract
+    with pytest.raises(ValueError, match="RunOptions.p has 3 values; model model1 needs np"):
+        job.add(run.replace(p=np.zeros(3)).options, {})
+    assert job.size == 1
 
 
 def _interrupt_after(seconds):

@@ -132,9 +132,9 @@ std::unique_ptr<StepCtx> make_step_ctx(const smic::Model& model, const Fixture& 
   c->model = &model;
   c->d = smic_bench::make_scenario_data(model, fx);
   c->d.integrator = integ;
-  smic::reset(model, c->d, fx.get("x0", model.nq + model.nv).data());
+  smic::reset(model, c->d, fx.options.x0.data());
   c->x_start = c->d.x;
-  c->cycle = static_cast<std::int64_t>(fx.scalar("nsteps"));
+  c->cycle = fx.options.nsteps;
   return c;
 }
 
@@ -152,7 +152,7 @@ std::unique_ptr<RunCtx> make_run_ctx(const smic::Model& model, const Fixture& fx
   auto c = std::make_unique<RunCtx>();
   c->model = &model;
   c->d = smic_bench::make_scenario_data(model, fx);
-  c->x0 = fx.get("x0", model.nq + model.nv);
+  c->x0 = fx.options.x0;
   c->nsteps = static_cast<std::int64_t>(seconds / c->d.dt + 0.5);
   c->record_every = record_every > 0 ? record_every : static_cast<int>(c->nsteps);
   c->rows = smic::record_rows(c->nsteps, c->record_every);
@@ -173,10 +173,9 @@ std::unique_ptr<BatchCtx> make_batch_ctx(const smic::Model& model, const Fixture
                                          int threads) {
   auto c = std::make_unique<BatchCtx>();
   c->model = &model;
-  c->run.config = smic_bench::make_scenario_data(model, fx);
-  c->run.x0 = fx.get("x0", model.nq + model.nv);
-  c->run.nsteps = static_cast<std::int64_t>(1.0 / c->run.config.dt + 0.5);
-  c->run.record_every = static_cast<int>(c->run.nsteps);
+  c->run.options = fx.options;
+  c->run.options.nsteps = static_cast<std::int64_t>(1.0 / fx.options.dt + 0.5);
+  c->run.options.record_every = static_cast<int>(c->run.options.nsteps);
   c->runs = runs;
   c->threads = threads;
   return c;
@@ -211,7 +210,7 @@ std::unique_ptr<MjCtx> make_mj_ctx(const std::string& xml, const smic::Model& mo
   c->d = mj_makeData(c->m);
   if (c->m->nq != 4 || c->m->nv != 4) throw std::runtime_error(xml + ": expected 4 joints");
   // smic order [y, x, theta1, theta2]; the MJCF tree order is [x, y, theta1, theta2]
-  const auto& x0 = fx.get("x0", model.nq + model.nv);
+  const auto& x0 = fx.options.x0;
   c->qpos0 = {x0[1], x0[0], x0[2], x0[3]};
   c->qvel0 = {x0[5], x0[4], x0[6], x0[7]};
   c->restart();
@@ -317,7 +316,7 @@ int main(int argc, char** argv) {
     // runs on the pool's threads), setup of the job and the result vectors included
     for (int threads : {1, 2}) {
       auto mk = [&model, &fx, threads] { return make_batch_ctx(model, fx, 8, threads); };
-      const double steps = 8.0 * static_cast<double>(mk()->run.nsteps);
+      const double steps = 8.0 * static_cast<double>(mk()->run.options.nsteps);
       reg.add("batch/8x1s/threads:" + std::to_string(threads), mk,
               [](BatchCtx& c) {
                 smic::BatchJob job(*c.model, smic::MetricChannels{}, 0);

@@ -10,11 +10,14 @@
 
 namespace smic_bench {
 
-/// The records of a fixture file: `model`, `hash` and named vectors (see fixture.py).
+/// The records of a fixture file: `model`, `hash`, the scenario's run options (records
+/// `run.<field>`, the text serialisation of smic::RunOptions) and named vectors `fn.*`
+/// (see fixture.py).
 struct Fixture {
   std::string model;   // registry name of the model
   std::string hash;    // content hash of the generated code the fixture was written with
-  std::map<std::string, std::vector<double>> v;  // key -> values
+  smic::RunOptions options;  // the scenario exactly as smic.prepare made it
+  std::map<std::string, std::vector<double>> v;  // key -> values (function inputs)
 
   /// Values of `key`; throws std::runtime_error naming the key if it is missing or, when
   /// `n >= 0`, has another size.
@@ -29,8 +32,8 @@ Fixture load_fixture(const std::string& path);
 /// The content hash compiled into `model` (from its manifest), or "" if none is found.
 std::string model_hash(const smic::Model& model);
 
-/// A Data for the fixture's scenario, filled exactly as the Python binding fills it
-/// (cpp/bindings/module.cpp `simulate`) and reset to the initial state (t = 0).
+/// A Data for the fixture's scenario, made from its RunOptions as the Python binding makes
+/// it (smic::make_run_data) and reset to the initial state (t = 0).
 smic::Data make_scenario_data(const smic::Model& model, const Fixture& fx);
 
 }  // namespace smic_bench

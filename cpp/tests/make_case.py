@@ -1,11 +1,9 @@
 """Write the core inputs of smic scenarios as case files for the C++ tests (and run them).
 
-A case file is text, one record per line: ``key count v1 ... vcount`` (``model NAME`` first).
-The records are exactly :meth:`smic.simulate.RunInputs.core_kwargs` -- the arrays the Python
-binding passes to ``_core.simulate`` -- plus ``blend_cols`` (columns of ``blends``) and, from the
-manifest, ``dls_sigma`` / ``dls_k_m`` (the aux index of ``jac.sigma_min`` and the offset of ``k_m``
-in ``pc``, which the binding looks up for the DLS check), so the C++ tests run the scenarios the
-users run, with no parameter written twice.
+A case file is ``model NAME`` on its first line, then the scenario's
+:class:`smic._core.RunOptions` in their own text serialisation (``RunOptions.to_text()``, read
+back by ``smic::from_text``): exactly the options ``smic.prepare`` gives ``_core.simulate``, so
+the C++ tests run the scenarios the users run, with no field or parameter written twice.
 
 Usage::
 
@@ -19,29 +17,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
-
 
 def write_case(path, cfg) -> Path:
     """Write the case file of config ``cfg`` to ``path``; return the path."""
     import smic
 
-    run = smic.prepare(cfg)
-    model = smic.get_model(cfg.model)
-    lines = [f"model {cfg.model}"]
-    nx = model.nq + model.nv + 2 * model.m
-    if "jac.sigma_min" in model.channels:
-        k_m = next(e for e in model.layouts["pc"]["entries"] if e["name"] == "k_m")
-        lines.append(f"dls_sigma 1 {model.channels.index('jac.sigma_min') - nx}")
-        lines.append(f"dls_k_m 1 {k_m['offset']}")
-    for key, value in run.core_kwargs().items():
-        a = np.asarray(value, dtype=float)
-        if key == "blends":
-            lines.append(f"blend_cols 1 {a.shape[1] if a.ndim == 2 else 0}")
-        flat = a.ravel()
-        lines.append(f"{key} {flat.size} " + " ".join(repr(float(v)) for v in flat))
     path = Path(path)
-    path.write_text("\n".join(lines) + "\n")
+    path.write_text(f"model {cfg.model}\n" + smic.prepare(cfg).options.to_text())
     return path
 
 

@@ -137,85 +137,31 @@ bool throws_invalid_argument(F&& f) {
 struct Case {
   std::string file;
   std::string model;
-  std::map<std::string, std::vector<double>> v;
-
-  const std::vector<double>& get(const std::string& key) const {
-    auto it = v.find(key);
-    if (it == v.end()) throw std::runtime_error(file + ": no record '" + key + "'");
-    return it->second;
-  }
-  double scalar(const std::string& key) const {
-    const auto& x = get(key);
-    if (x.size() != 1) throw std::runtime_error(file + ": record '" + key + "' is not a scalar");
-    return x[0];
-  }
+  smic::RunOptions opts;  // the scenario's options exactly as smic.prepare made them
 };
 
+// "model NAME" on the first line, then RunOptions.to_text() (make_case.py)
 Case load_case(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot open case file " + path);
   Case c;
   c.file = path;
-  std::string line;
-  int lineno = 0;
-  while (std::getline(in, line)) {
-    ++lineno;
-    std::istringstream ls(line);
-    std::string key;
-    if (!(ls >> key)) continue;
-    if (key == "model") {
-      ls >> c.model;
-      continue;
-    }
-    long n = -1;
-    ls >> n;
-    std::vector<double> vals;
-    std::string tok;
-    while (ls >> tok) vals.push_back(std::strtod(tok.c_str(), nullptr));  // accepts nan/inf
-    if (n < 0 || static_cast<long>(vals.size()) != n)
-      throw std::runtime_error(path + ":" + std::to_string(lineno) + ": record '" + key +
-                               "' announces " + std::to_string(n) + " values, has " +
-                               std::to_string(vals.size()));
-    c.v[key] = vals;
-  }
-  if (c.model.empty()) throw std::runtime_error(path + ": no 'model' record");
+  std::string first, key;
+  std::getline(in, first);
+  std::istringstream ls(first);
+  if (!(ls >> key >> c.model) || key != "model")
+    throw std::runtime_error(path + ":1: expected 'model NAME'");
+  std::ostringstream rest;
+  rest << in.rdbuf();
+  c.opts = smic::from_text(rest.str(), path);
   return c;
 }
 
-/// A Data filled exactly as cpp/bindings/module.cpp fills it, checked and reset to t = 0.
+/// A Data made as cpp/bindings/module.cpp makes it (smic::make_run_data), reset to t = 0.
 smic::Data make_case_data(const smic::Model& model, const Case& c) {
-  smic::Data d = smic::make_data(model);
-  d.p = c.get("p");
-  d.pm = c.get("pm");
-  d.pc = c.get("pc");
-  d.pe = c.get("pe");
-  d.ref_x0 = c.get("ref_x0");
-  d.ref_v0 = c.get("ref_v0");
-  d.F_d = c.get("F_d");
-  d.road_amp = c.get("road_amp");
-  d.u_fixed = c.get("u_fixed");
-  const int cols = static_cast<int>(c.scalar("blend_cols"));
-  const auto& b = c.get("blends");
-  for (std::size_t i = 0; cols > 0 && i + cols <= b.size(); i += cols) {
-    smic::Blend bl{static_cast<int>(b[i]), b[i + 1], b[i + 2], b[i + 3]};
-    if (cols > 4) bl.kind = static_cast<int>(b[i + 4]);
-    d.blends.push_back(bl);
-  }
-  d.road_kind = static_cast<smic::RoadKind>(static_cast<int>(c.scalar("road_kind")));
-  d.road_t0 = c.scalar("road_t0");
-  d.road_freq = c.scalar("road_freq");
-  d.dt = c.scalar("dt");
-  d.integrator = static_cast<smic::Integrator>(static_cast<int>(c.scalar("integrator")));
-  d.plant = static_cast<smic::PlantVariant>(static_cast<int>(c.scalar("plant")));
-  d.control = static_cast<smic::ControlMode>(static_cast<int>(c.scalar("control")));
-  d.hold_every = static_cast<int>(c.scalar("hold_every"));
-  d.state_bound = c.scalar("state_bound");
-  if (c.v.count("nominal")) d.nominal = c.scalar("nominal") != 0.0;
-  if (c.v.count("min_dls_ratio")) d.min_dls_ratio = c.scalar("min_dls_ratio");
-  if (c.v.count("dls_sigma")) d.dls_sigma = static_cast<int>(c.scalar("dls_sigma"));
-  if (c.v.count("dls_k_m")) d.dls_k_m = static_cast<int>(c.scalar("dls_k_m"));
+  smic::Data d = smic::make_run_data(model, c.opts);
   smic::check(model, d);
-  smic::reset(model, d, c.get("x0").data());
+  smic::reset(model, d, d.x0.data());
   return d;
 }
 
@@ -255,7 +201,7 @@ bool all_finite(const double* x, std::size_t n) {
 
 // steps of the short runs (RK4 at the scenario dt); the full case horizon for the determinism
 std::int64_t short_steps(const Case& c) {
-  const auto n = static_cast<std::int64_t>(c.scalar("nsteps"));
+  const std::int64_t n = c.opts.nsteps;
   return n < 2000 ? n : 2000;
 }
 
@@ -276,11 +222,11 @@ void test_step_allocates_nothing(const smic::Model& model, const Case& c) {
     for (int k = 0; k < 3; ++k)
       for (int variant = 0; variant < 3; ++variant) {  // flexible general, nominal, rigid
         Case cc = c;
-        cc.v["integrator"] = {double(i)};
-        cc.v["control"] = {double(k)};
-        cc.v["hold_every"] = {k == 1 ? 5.0 : 1.0};
-        cc.v["plant"] = {variant == 2 ? 1.0 : 0.0};
-        cc.v["nominal"] = {variant == 1 ? 1.0 : 0.0};
+        cc.opts.integrator = static_cast<smic::Integrator>(i);
+        cc.opts.control = static_cast<smic::ControlMode>(k);
+        cc.opts.hold_every = k == 1 ? 5 : 1;
+        cc.opts.plant = variant == 2 ? smic::PlantVariant::kRigid : smic::PlantVariant::kFlexible;
+        cc.opts.nominal = variant == 1;
         smic::Data d = make_case_data(model, cc);
         const int nsteps = 300;
         int done = 0;
@@ -319,14 +265,14 @@ void test_simulate_allocates_nothing(const smic::Model& model, const Case& c) {
 }
 
 void test_deterministic_repeat_and_reset(const smic::Model& model, const Case& c) {
-  const auto nsteps = static_cast<std::int64_t>(c.scalar("nsteps"));
-  const int rec = static_cast<int>(c.scalar("record_every"));
+  const std::int64_t nsteps = c.opts.nsteps;
+  const int rec = c.opts.record_every;
   smic::Data d1 = make_case_data(model, c), d2 = make_case_data(model, c);
   Recording a = run(model, d1, nsteps, rec), b = run(model, d2, nsteps, rec);
   CHECK(a.status == smic::Status::kOk, "status %s", smic::to_string(a.status));
   CHECK(same_bits(a.out, b.out) && same_bits(a.t, b.t), "two fresh Data differ");
   // the same Data again after reset (nothing of the first run may leak into the second)
-  smic::reset(model, d1, c.get("x0").data());
+  smic::reset(model, d1, c.opts.x0.data());
   Recording a2 = run(model, d1, nsteps, rec);
   CHECK(same_bits(a.out, a2.out), "a run after reset differs from the first");
 }
@@ -403,7 +349,7 @@ void check_failure(const smic::Model& model, const Recording& r, int rec, double
 void test_failure_is_reported(const smic::Model& model, const Case& c) {
   for (int rec : {1, 3}) {
     Case cc = c;
-    cc.v["dt"] = {0.2};  // far beyond every stability limit
+    cc.opts.dt = 0.2;  // far beyond every stability limit
     smic::Data d = make_case_data(model, cc);
     const Recording r = run(model, d, 2000, rec);
     check_failure(model, r, rec, 0.2, d.state_bound, rec == 1 ? "dt=0.2 rec=1" : "dt=0.2 rec=3",
@@ -411,8 +357,8 @@ void test_failure_is_reported(const smic::Model& model, const Case& c) {
   }
   {  // a huge bound: the state overflows to inf/nan instead
     Case cc = c;
-    cc.v["dt"] = {0.2};
-    cc.v["state_bound"] = {1e300};
+    cc.opts.dt = 0.2;
+    cc.opts.state_bound = 1e300;
     smic::Data d = make_case_data(model, cc);
     const Recording r = run(model, d, 100000, 1);
     check_failure(model, r, 1, 0.2, 1e300, "dt=0.2 bound=1e300", model.nx);
@@ -420,7 +366,7 @@ void test_failure_is_reported(const smic::Model& model, const Case& c) {
   {  // a NaN initial velocity fails before the first step; nothing is recorded
     Case cc = c;
     const int nq = model.nq;
-    cc.v["x0"][nq] = std::nan("");
+    cc.opts.x0[nq] = std::nan("");
     smic::Data d = make_case_data(model, cc);
     const Recording r = run(model, d, 10, 1);
     CHECK(r.status == smic::Status::kNonFinite, "NaN x0: status %s", smic::to_string(r.status));
@@ -441,11 +387,11 @@ std::vector<double> dls_ratios(const smic::Model& model, const Recording& r, int
 }
 
 void test_ill_conditioned_is_reported(const smic::Model& model, const Case& c) {
-  if (!c.v.count("dls_sigma")) {
-    CHECK(false, "the case file has no dls_sigma record (model without jac.sigma_min?)");
+  if (model.aux_sigma_min < 0 || model.pc_k_m < 0) {
+    CHECK(false, "model %s has no jac.sigma_min channel or no k_m in pc", model.name.c_str());
     return;
   }
-  const int sigma = static_cast<int>(c.scalar("dls_sigma"));
+  const int sigma = model.aux_sigma_min;
   const std::int64_t nsteps = short_steps(c);
   for (int rec : {1, 7}) {
     // the run without the check, then a threshold between r(0) and the smallest r of the run,
@@ -454,7 +400,7 @@ void test_ill_conditioned_is_reported(const smic::Model& model, const Case& c) {
     const Recording ref = run(model, d0, nsteps, rec);
     CHECK(ref.status == smic::Status::kOk, "rec=%d: reference run status %s", rec,
           smic::to_string(ref.status));
-    const double k_m = d0.pc[d0.dls_k_m];
+    const double k_m = d0.pc[model.pc_k_m];
     const std::vector<double> r = dls_ratios(model, ref, sigma, k_m);
     double r_min = r[0];
     for (double v : r) r_min = v < r_min ? v : r_min;
@@ -465,7 +411,7 @@ void test_ill_conditioned_is_reported(const smic::Model& model, const Case& c) {
     std::int64_t first = 0;
     while (!(r[first] < thr)) ++first;  // exists: r_min < thr
     Case cc = c;
-    cc.v["min_dls_ratio"] = {thr};
+    cc.opts.min_dls_ratio = thr;
     smic::Data d = make_case_data(model, cc);
     const std::int64_t cap = smic::record_rows(nsteps, rec);
     Recording got;
@@ -529,16 +475,39 @@ void test_bad_sizes_throw(const smic::Model& model, const Case& c) {
   CHECK(bad([](smic::Data& d) { d.min_dls_ratio = 1.0; }), "min_dls_ratio = 1 accepted");
   CHECK(bad([](smic::Data& d) { d.min_dls_ratio = -0.1; }), "min_dls_ratio = -0.1 accepted");
   CHECK(bad([](smic::Data& d) { d.min_dls_ratio = std::nan(""); }), "min_dls_ratio = nan");
-  CHECK(bad([&](smic::Data& d) {
-          d.min_dls_ratio = 0.5;
-          d.dls_sigma = model.naux;
-        }),
-        "dls_sigma = naux accepted");
-  CHECK(bad([&](smic::Data& d) {
-          d.min_dls_ratio = 0.5;
-          d.dls_k_m = -1;
-        }),
-        "dls_k_m = -1 accepted with the check on");
+  CHECK(bad([](smic::Data& d) { d.integrator = static_cast<smic::Integrator>(3); }),
+        "integrator 3 accepted");
+  CHECK(bad([](smic::Data& d) { d.control = static_cast<smic::ControlMode>(-1); }),
+        "control -1 accepted");
+  CHECK(bad([](smic::Data& d) { d.road_kind = static_cast<smic::RoadKind>(3); }),
+        "road_kind 3 accepted");
+  CHECK(bad([](smic::Data& d) { d.plant = static_cast<smic::PlantVariant>(2); }),
+        "plant 2 accepted");
+  CHECK(bad([](smic::Data& d) { d.nsteps = -1; }), "nsteps = -1 accepted");
+  CHECK(bad([](smic::Data& d) { d.record_every = 0; }), "record_every = 0 accepted");
+  CHECK(bad([](smic::Data& d) { d.state_bound = std::nan(""); }), "state_bound = nan accepted");
+  CHECK(bad([](smic::Data& d) { d.x0.pop_back(); }), "short x0 accepted");
+  CHECK(bad([](smic::Data& d) { d.u_fixed.push_back(0.0); }), "long u_fixed accepted");
+  // the message names the field, the value and what is allowed
+  try {
+    smic::Data d = good;
+    d.dt = -1.0;
+    smic::check(model, d);
+    CHECK(false, "dt = -1 accepted");
+  } catch (const std::invalid_argument& e) {
+    CHECK(std::string(e.what()) == "RunOptions.dt = -1: must be finite and > 0 [s]",
+          "message: %s", e.what());
+  }
+  // the text serialisation round-trips every field exactly, and rejects what it cannot read
+  CHECK(smic::to_text(smic::from_text(smic::to_text(c.opts))) == smic::to_text(c.opts),
+        "to_text / from_text do not round-trip");
+  CHECK(throws_invalid_argument([] { smic::from_text("no_such_field 1 0"); }),
+        "unknown record accepted");
+  CHECK(throws_invalid_argument([] { smic::from_text("dt 2 1e-4"); }), "short record accepted");
+  CHECK(throws_invalid_argument([] { smic::from_text("nsteps 1 2.5"); }),
+        "fractional nsteps accepted");
+  CHECK(throws_invalid_argument([] { smic::from_text("blends 4 0 0 1 1"); }),
+        "blend record of 4 values accepted");
   CHECK(throws_invalid_argument([] { smic::get_model("no-such-model"); }),
         "unknown model name did not throw");
   try {

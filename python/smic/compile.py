@@ -49,8 +49,9 @@ log = logging.getLogger("smic.compile")
 #: Optimisation flags of the generated C — the same as the build's (codegen/CMakeLists.txt), so a
 #: built-in re-described as a user model gives bitwise identical results.
 C_FLAGS = ("-O2", "-fno-math-errno")
-#: flags of a runtime model library on top of C_FLAGS
-SHARED_FLAGS = ("-fPIC", "-w", "-DSMIC_MODEL_SHARED")
+#: flags of a runtime model library on top of C_FLAGS (no -w: the generated C compiles without
+#: warnings, and a warning that appears is logged by _run)
+SHARED_FLAGS = ("-fPIC", "-DSMIC_MODEL_SHARED")
 
 
 class CompileError(SmicError, RuntimeError):
@@ -268,6 +269,8 @@ def _run(cmd: list[str], cwd: Path, what: str) -> None:
         (cwd / "compile.log").write_text(" ".join(cmd) + "\n" + out.stdout + out.stderr)
         raise CompileError(f"{what} failed (exit {out.returncode}); command: {' '.join(cmd)}\n"
                            f"{(out.stderr or out.stdout).strip()[-2000:]}")
+    if out.stderr.strip():  # warnings of a successful compile: not silenced, not fatal
+        log.warning("%s: compiler warnings:\n%s", what, out.stderr.strip()[-2000:])
 
 
 def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from smic import _core
+
 from . import ROOT
 from .reference import reference_casadi
 
@@ -37,10 +39,10 @@ def road_casadi(run, t, ny: int):
 
     amp = [float(a) for a in run.road_amp]
     on = t >= run.road_t0
-    if run.road_kind == 1:
+    if run.road_kind == _core.RoadKind.STEP:
         v = [ca.if_else(on, a, 0.0) for a in amp]
         return ca.vertcat(*v, *([0.0] * ny), *([0.0] * ny))
-    if run.road_kind == 2:
+    if run.road_kind == _core.RoadKind.SINE:
         w = 2.0 * np.pi * run.road_freq
         ph = w * (t - run.road_t0)
         return ca.vertcat(*[ca.if_else(on, a * ca.sin(ph), 0.0) for a in amp],
@@ -73,7 +75,7 @@ class CasadiPeer:
         fs = function_set.build(registry.get(model.name))
         fns = {g.name: g.fn for g in fs.functions}
         variant = "cl_rhs_nominal" if getattr(run, "nominal", False) and "cl_rhs_nominal" in fns \
-            else ("cl_rhs_rigid" if run.plant == 1 else "cl_rhs")
+            else ("cl_rhs_rigid" if run.plant == _core.PlantVariant.RIGID else "cl_rhs")
         self.variant = variant
         cl = fns[variant]
         installed = {f["name"]: [a["size"] for a in f["inputs"]] for f in model.manifest["functions"]}

@@ -8,14 +8,13 @@ Format (text, one record per line, ``#`` starts a comment)::
 
     model <name>
     hash <content hash of the model's generated code>
-    <key> <n> <v_1> ... <v_n>
+    run.<field> <n> <v_1> ... <v_n>
+    fn.<function>.<i> <n> <v_1> ... <v_n>
 
-Keys: the fields of :class:`smic.simulate.RunInputs` (``p``, ``pm``, ``pc``, ``pe``, ``ref_x0``,
-``ref_v0``, ``blends`` (row-major, ``blend_columns`` per blend), ``F_d``, ``road_amp``, ``x0``, ``u_fixed`` and
-the scalars ``dt``, ``road_kind``, ``road_t0``, ``road_freq``, ``integrator``, ``plant``,
-``control``, ``hold_every``, ``state_bound``, ``nsteps``, ``nominal``) and ``fn.<function>.<i>``: input ``i`` of
-every generated function, evaluated on the scenario's state at ``t_eval`` (in contact by default,
-so the contact branch is live).
+``run.*`` is the scenario's :class:`smic._core.RunOptions` in its own text serialisation
+(``RunOptions.to_text()``, read back in C++ by ``smic::from_text``: every field, no list of
+fields here); ``fn.<function>.<i>`` is input ``i`` of every generated function, evaluated on the
+scenario's state at ``t_eval`` (in contact by default, so the contact branch is live).
 """
 
 from __future__ import annotations
@@ -27,11 +26,6 @@ import numpy as np
 import smic
 
 from .reference import reference, road
-
-_SCALARS = ("dt", "road_kind", "road_t0", "road_freq", "integrator", "plant", "control",
-            "hold_every", "state_bound", "nsteps", "nominal")
-_VECTORS = ("p", "pm", "pc", "pe", "ref_x0", "ref_v0", "blends", "F_d", "road_amp", "x0",
-            "u_fixed")
 
 
 def function_inputs(cfg, run, t_eval: float) -> dict:
@@ -91,12 +85,7 @@ def write_fixture(path, scenario: str = "model1-wall", t_eval: float = 4.5) -> P
         v = np.atleast_1d(np.asarray(values, dtype=float)).ravel()
         lines.append(f"{key} {v.size} " + " ".join(f"{x:.17g}" for x in v))
 
-    for k in _VECTORS:
-        rec(k, getattr(run, k))
-    rec("blend_columns", run.blends.shape[1] if run.blends.ndim == 2 else 4)
-    for k in _SCALARS:
-        if hasattr(run, k):  # fields added to RunInputs later are optional here and in C++
-            rec(k, float(getattr(run, k)))
+    lines += [f"run.{line}" for line in run.options.to_text().splitlines()]
     for name, args in function_inputs(cfg, run, t_eval).items():
         for i, a in enumerate(args):
             rec(f"fn.{name}.{i}", a)

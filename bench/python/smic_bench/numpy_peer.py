@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from smic import _core
+
 from .reference import reference, road
 
 
@@ -123,7 +125,8 @@ class NumpyClosedLoop:
                        "w_rigid": C["w_rigid"] != 0, "Kp_eta": np.any(C["Kp_eta"] != 0),
                        "Kp_ydot": np.any(C["Kp_ydot"] != 0), "w_secondary": np.any(C["w_secondary"] != 0)}
         bad = [k for k, v in unsupported.items() if v]
-        if bad or run.plant != 0 or run.control != 0:
+        if (bad or run.plant != _core.PlantVariant.FLEXIBLE
+                or run.control != _core.ControlMode.CONTINUOUS):
             raise ValueError(f"NumPy peer: unsupported controller/plant variant ({bad}, plant "
                              f"{run.plant}, control {run.control}); it implements the default law")
         self.run = run

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from smic import _core
+
 
 def reference(run, t: float):
     """x_d, x_d_dot, x_d_ddot and F_d at time ``t`` (float) for a :class:`smic.simulate.RunInputs`.
@@ -93,9 +95,9 @@ def road(run, t: float, ny: int):
     vd = np.zeros(ny)
     vdd = np.zeros(ny)
     if t >= run.road_t0:
-        if run.road_kind == 1:
+        if run.road_kind == _core.RoadKind.STEP:
             v = np.array(run.road_amp, dtype=float)
-        elif run.road_kind == 2:
+        elif run.road_kind == _core.RoadKind.SINE:
             w = 2.0 * np.pi * run.road_freq
             ph = w * (t - run.road_t0)
             v = run.road_amp * np.sin(ph)

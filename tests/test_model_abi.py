@@ -1,0 +1,150 @@
+"""Model ABI v2 at load time: tiny fake entry libraries built here with the system C compiler.
+
+Each library is a complete, valid smic model entry (dummy functions with the sizes the core
+expects) with ONE defect switched on by a macro, so each test shows that exactly that defect
+is what the loader rejects (the defect-free build loads).  A rejected library must also be
+closed again (no handle left mapped in the process).
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smic import _core
+
+ABI_DIR = Path(__file__).resolve().parents[1] / "codegen" / "smic_codegen" / "abi"
+
+# nq = nv = 2, ny = 1, m = 1 -> nx = 6, nslow = 1; np = 3, npc = 2, npe = 1, naux = 3 (u first)
+FAKE_C = r"""
+#include "smic_model_abi.h"
+static int eval_ok(const double** a, double** r, int* iw, double* w, int mem) {
+  (void)a; (void)r; (void)iw; (void)w; (void)mem; return 0;
+}
+static int eval_init(const double** a, double** r, int* iw, double* w, int mem) {
+  (void)a; (void)iw; (void)w; (void)mem; r[0][0] = 0.0;
+#ifdef INIT_FAILS
+  return 1;
+#else
+  return 0;
+#endif
+}
+static int work(int* a, int* r, int* iw, int* w) { *a = 8; *r = 2; *iw = 0; *w = 0; return 0; }
+#ifdef BAD_FUNCTION_SIZE
+static const int cl_in[] = {7, 4, 3, 3, 3, 2, 1, 2};  /* x has 7 values, the core needs nx = 6 */
+#else
+static const int cl_in[] = {6, 4, 3, 3, 3, 2, 1, 2};
+#endif
+static const int cl_in_aux[] = {6, 4, 3, 3, 3, 2, 1, 2};
+static const int rows1[] = {6}, rows2[] = {6, 3}, rows_init[] = {1}, cols[] = {1, 1};
+static const int qdot_in[] = {2, 2, 3}, qdot_rows[] = {2};
+static const smic_function_entry functions[] = {
+  {"cl_rhs", &eval_ok, &work, 8, 1, cl_in, rows1, cols},
+  {"cl_rhs_rigid", &eval_ok, &work, 8, 1, cl_in_aux, rows1, cols},
+  {"cl_rhs_nominal", &eval_ok, &work, 8, 1, cl_in_aux, rows1, cols},
+  {"cl_rhs_aux", &eval_ok, &work, 8, 2, cl_in_aux, rows2, cols},
+  {"cl_rhs_rigid_aux", &eval_ok, &work, 8, 2, cl_in_aux, rows2, cols},
+  {"cl_rhs_nominal_aux", &eval_ok, &work, 8, 2, cl_in_aux, rows2, cols},
+  {"cl_init", &eval_init, &work, 8, 1, cl_in_aux, rows_init, cols},
+  {"qdot", &eval_ok, &work, 3, 1, qdot_in, qdot_rows, cols},
+};
+#ifndef STRUCT_SIZE_DELTA
+#define STRUCT_SIZE_DELTA 0
+#endif
+static const smic_model_entry entry = {
+  .abi_version = SMIC_MODEL_ABI_VERSION,
+  .struct_size = (int)sizeof(smic_model_entry) + STRUCT_SIZE_DELTA,
+  .function_entry_size = (int)sizeof(smic_function_entry),
+  .generator_version = "test",
+  .name = MODEL_NAME,
+  .functions = functions,
+  .n_functions = sizeof(functions) / sizeof(functions[0]),
+  .manifest = "{\"content_hash\": \"" MODEL_NAME "\"}",
+  .nq = 2, .nv = 2, .ny = 1, .m = 1, .dim_ee = 1, .velocity_is_qdot = 1,
+  .aux_u = 0, .aux_contact = -1, .aux_sigma_min = -1, .pc_k_m = -1,
+};
+#ifdef OLD_ABI  /* what an ABI v1 library exports: the v1 entry point only */
+__attribute__((visibility("default"))) const smic_model_entry* smic_model_entry_v1(void) {
+  return &entry;
+}
+#else
+__attribute__((visibility("default"))) const smic_model_entry* SMIC_MODEL_ENTRY_FN(void) {
+  return &entry;
+}
+#endif
+"""
+
+
+@pytest.fixture(scope="module")
+def build(tmp_path_factory):
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        pytest.skip("no C compiler (cc) to build the fake model libraries")
+    out = tmp_path_factory.mktemp("fake-abi")
+    src = out / "fake.c"
+    src.write_text(FAKE_C)
+
+    def make(name: str, *defines: str) -> str:
+        lib = out / f"lib{name}.so"
+        cmd = [cc, "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", f"-I{ABI_DIR}",
+               f'-DMODEL_NAME="{name}"', *[f"-D{d}" for d in defines], str(src), "-o", str(lib)]
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        return str(lib)
+
+    return make
+
+
+def mapped(path: str) -> bool:
+    """True if ``path`` is mapped into this process (a dlopen handle not closed)."""
+    return path in Path("/proc/self/maps").read_text()
+
+
+def test_a_valid_entry_loads(build):
+    lib = build("fake_abi_ok")
+    model = _core.load_model_library(lib)
+    assert (model.name, model.nx, model.naux, model.np, model.npc) == ("fake_abi_ok", 6, 3, 3, 2)
+
+
+@pytest.mark.parametrize("name, defines, message", [
+    ("fake_abi_struct", ("STRUCT_SIZE_DELTA=8",),
+     r"model fake_abi_struct: entry struct sizes \d+ / \d+ bytes, this core's are \d+ / \d+"),
+    ("fake_abi_fn", ("BAD_FUNCTION_SIZE",),
+     r"model fake_abi_fn: cl_rhs has n_in 8 \[7, 4, 3, 3, 3, 2, 1, 2\], n_out 1 rows \[6\] "
+     r"cols \[1\]; the core expects n_in 8 \[6, 4, 3, 3, 3, 2, 1, 2\]"),
+    ("fake_abi_old", ("OLD_ABI",),
+     r"was built for model ABI v1 \(it exports smic_model_entry_v1\); this smic reads ABI v2: "
+     r"rebuild it with smic.compile_model\(\.\.\., force=True\)"),
+])
+def test_a_bad_entry_is_rejected_and_closed(build, name, defines, message):
+    lib = build(name, *defines)
+    with pytest.raises(RuntimeError, match=message):
+        _core.load_model_library(lib)
+    assert not mapped(lib), "the rejected library is still mapped: its handle leaked"
+    assert name not in _core.list_models()
+
+
+def test_struct_size_mismatch_is_the_only_defect(build):
+    """The same source without the defect loads: the test above fails for the size alone."""
+    lib = build("fake_abi_struct_ok", "STRUCT_SIZE_DELTA=0")
+    assert _core.load_model_library(lib).name == "fake_abi_struct_ok"
+    assert mapped(lib)
+
+
+def test_a_failing_cl_init_is_a_status(build):
+    model = _core.load_model_library(build("fake_abi_init", "INIT_FAILS"))
+    options = _core.RunOptions(p=np.zeros(3), pm=np.zeros(3), pc=np.zeros(2), pe=np.zeros(1),
+                               ref_x0=np.zeros(1), ref_v0=np.zeros(1), F_d=np.zeros(1),
+                               road_amp=np.zeros(1), u_fixed=np.zeros(1), x0=np.zeros(4),
+                               dt=1e-3, nsteps=10)
+    out = _core.simulate(model, options)
+    assert out["status"] == _core.Status.INIT_ERROR
+    assert out["status_name"] == "initial compensator state error" == _core.status_text(
+        _core.Status.INIT_ERROR)
+    assert out["fail_step"] == 0 and out["nstep"] == 0 and len(out["time"]) == 0
+    # the same model with a working cl_init runs all its steps (dummy dynamics: xdot = 0)
+    ok = _core.simulate(_core.load_model_library(build("fake_abi_init_ok")), options)
+    assert ok["status"] == _core.Status.OK and ok["nstep"] == 10 and len(ok["time"]) == 11
