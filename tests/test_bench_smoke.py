@@ -85,13 +85,15 @@ def test_cpp_microbenchmarks_run_and_report_numbers(bench_exes, tmp_path):
 def test_cpp_microbenchmarks_reject_a_mismatched_fixture(bench_exes, tmp_path):
     _, exes = bench_exes
     fx = write_fixture(tmp_path / "fixture.txt", "model1-wall")
-    lines = [ln for ln in fx.read_text().splitlines() if not ln.startswith("pc ")]
+    text = fx.read_text()
+    assert "\nrun.pc " in text  # the fixture carries the scenario's RunOptions
+    lines = [ln for ln in text.splitlines() if not ln.startswith("run.pc ")]
     bad = tmp_path / "bad.txt"
-    bad.write_text("\n".join(lines + ["pc 3 1 2 3"]) + "\n")
+    bad.write_text("\n".join(lines + ["run.pc 3 1 2 3"]) + "\n")
     p = subprocess.run([str(exes["builtin"]), "--fixture", str(bad), "--filter", "step/rk4",
                         "--repetitions", "1", "--min-time", "0.001"], capture_output=True,
                        text=True)
-    assert p.returncode == 2 and "record 'pc' has 3 values" in p.stderr
+    assert p.returncode == 2 and "RunOptions.pc has 3 values; model model1 needs npc" in p.stderr
 
 
 @pytest.mark.skipif("model2-wall" not in smic.list_scenarios(), reason="no model-2 scenario")

@@ -230,6 +230,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   const smic::Model& model = smic::get_model(fx.model);
+  try {
+    smic::validate(model, fx.options);  // fail early: options written for another build
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s: %s\n", o.fixture.c_str(), e.what());
+    return 2;
+  }
   const std::string hash = smic_bench::model_hash(model);
 
   Registry reg;
