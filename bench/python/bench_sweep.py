@@ -73,7 +73,7 @@ def _runner(model, runs, threads):
     names = metric_channels(smic.get_model(model))
     job = _core.BatchJob(_core.get_model(model), _channel_indices(smic.get_model(model), names))
     for r in runs:
-        job.add(r.core_kwargs(), _metric_params(r.meta, names["n_axis"]))
+        job.add(r.options, _metric_params(r.meta, names["n_axis"]))
     job.start(threads)
     job.wait()
     return job
@@ -171,7 +171,7 @@ def main(argv=None) -> int:
     def add_only():
         job = _core.BatchJob(_core.get_model("model1"), chans)
         for r in runs:
-            job.add(r.core_kwargs(), _metric_params(r.meta, names["n_axis"]))
+            job.add(r.options, _metric_params(r.meta, names["n_axis"]))
         return job
 
     ta = _best(add_only, a.repeat)[0]
