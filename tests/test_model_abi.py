@@ -3,16 +3,20 @@
 Each library is a complete, valid smic model entry (dummy functions with the sizes the core
 expects) with ONE defect switched on by a macro, so each test shows that exactly that defect
 is what the loader rejects (the defect-free build loads).  A rejected library must also be
-closed again (no handle left mapped in the process).
+closed again (no handle left mapped in the process).  Every load runs in a fresh Python
+process: a loaded model stays registered for the life of a process, and these fakes must not
+show up in the other tests' ``smic.list_models()``.
 """
 
 from __future__ import annotations
 
+import json
+import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from smic import _core
@@ -98,15 +102,45 @@ def build(tmp_path_factory):
     return make
 
 
-def mapped(path: str) -> bool:
-    """True if ``path`` is mapped into this process (a dlopen handle not closed)."""
-    return path in Path("/proc/self/maps").read_text()
-
-
-def test_a_valid_entry_loads(build):
-    lib = build("fake_abi_ok")
+# Runs in a fresh process: load the library, then run 10 steps of dummy options on it; prints
+# JSON {"error", "mapped" (the library still mapped afterwards), "models", run results}.
+_LOAD = r"""
+import json, sys
+import numpy as np
+from smic import _core
+lib = sys.argv[1]
+out = {"error": None}
+try:
     model = _core.load_model_library(lib)
-    assert (model.name, model.nx, model.naux, model.np, model.npc) == ("fake_abi_ok", 6, 3, 3, 2)
+    out.update(name=model.name, nx=model.nx, naux=model.naux, np=model.np, npc=model.npc)
+    options = _core.RunOptions(p=np.zeros(3), pm=np.zeros(3), pc=np.zeros(2), pe=np.zeros(1),
+                               ref_x0=np.zeros(1), ref_v0=np.zeros(1), F_d=np.zeros(1),
+                               road_amp=np.zeros(1), u_fixed=np.zeros(1), x0=np.zeros(4),
+                               dt=1e-3, nsteps=10)
+    r = _core.simulate(model, options)
+    out.update(status=r["status"].name, status_name=r["status_name"],
+               fail_step=r["fail_step"], nstep=r["nstep"], rows=len(r["time"]))
+except RuntimeError as exc:
+    out["error"] = str(exc)
+out["mapped"] = lib in open("/proc/self/maps").read()
+out["models"] = _core.list_models()
+print(json.dumps(out))
+"""
+
+
+def load(lib: str) -> dict:
+    """Load ``lib`` in a fresh process (see _LOAD); its report."""
+    p = subprocess.run([sys.executable, "-c", _LOAD, lib], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return json.loads(p.stdout)
+
+
+def test_a_valid_entry_loads_and_runs(build):
+    r = load(build("fake_abi_ok"))
+    assert r["error"] is None and r["mapped"] and "fake_abi_ok" in r["models"]
+    assert (r["name"], r["nx"], r["naux"], r["np"], r["npc"]) == ("fake_abi_ok", 6, 3, 3, 2)
+    # dummy dynamics (xdot = 0): all 10 steps and 11 samples
+    assert (r["status"], r["nstep"], r["rows"]) == ("OK", 10, 11)
 
 
 @pytest.mark.parametrize("name, defines, message", [
@@ -120,31 +154,16 @@ def test_a_valid_entry_loads(build):
      r"rebuild it with smic.compile_model\(\.\.\., force=True\)"),
 ])
 def test_a_bad_entry_is_rejected_and_closed(build, name, defines, message):
-    lib = build(name, *defines)
-    with pytest.raises(RuntimeError, match=message):
-        _core.load_model_library(lib)
-    assert not mapped(lib), "the rejected library is still mapped: its handle leaked"
-    assert name not in _core.list_models()
-
-
-def test_struct_size_mismatch_is_the_only_defect(build):
-    """The same source without the defect loads: the test above fails for the size alone."""
-    lib = build("fake_abi_struct_ok", "STRUCT_SIZE_DELTA=0")
-    assert _core.load_model_library(lib).name == "fake_abi_struct_ok"
-    assert mapped(lib)
+    r = load(build(name, *defines))
+    assert r["error"] is not None and re.search(message, r["error"]), r["error"]
+    assert not r["mapped"], "the rejected library is still mapped: its handle leaked"
+    assert name not in r["models"]
 
 
 def test_a_failing_cl_init_is_a_status(build):
-    model = _core.load_model_library(build("fake_abi_init", "INIT_FAILS"))
-    options = _core.RunOptions(p=np.zeros(3), pm=np.zeros(3), pc=np.zeros(2), pe=np.zeros(1),
-                               ref_x0=np.zeros(1), ref_v0=np.zeros(1), F_d=np.zeros(1),
-                               road_amp=np.zeros(1), u_fixed=np.zeros(1), x0=np.zeros(4),
-                               dt=1e-3, nsteps=10)
-    out = _core.simulate(model, options)
-    assert out["status"] == _core.Status.INIT_ERROR
-    assert out["status_name"] == "initial compensator state error" == _core.status_text(
+    r = load(build("fake_abi_init", "INIT_FAILS"))
+    assert r["error"] is None
+    assert r["status"] == "INIT_ERROR" == _core.Status.INIT_ERROR.name
+    assert r["status_name"] == "initial compensator state error" == _core.status_text(
         _core.Status.INIT_ERROR)
-    assert out["fail_step"] == 0 and out["nstep"] == 0 and len(out["time"]) == 0
-    # the same model with a working cl_init runs all its steps (dummy dynamics: xdot = 0)
-    ok = _core.simulate(_core.load_model_library(build("fake_abi_init_ok")), options)
-    assert ok["status"] == _core.Status.OK and ok["nstep"] == 10 and len(ok["time"]) == 11
+    assert (r["fail_step"], r["nstep"], r["rows"]) == (0, 0, 0)  # no step, nothing recorded
