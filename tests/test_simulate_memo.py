@@ -50,9 +50,12 @@ def test_results_do_not_share_meta_lists(short):
 
 def test_prepare_returns_independent_arrays(short):
     r = smic.prepare(short)
-    r.pc[:] = 0.0
-    r.p[:] = 1.0
-    r.x0[:] = 0.0
+    with pytest.raises(ValueError, match="read-only"):
+        r.pc[:] = 0.0  # the options hand out read-only copies: a write cannot reach a memo
+    r.options.pc = np.zeros_like(r.pc)  # assigning replaces the options' own vector
+    r.options.p = np.ones_like(r.p)
+    r.options.x0 = np.zeros_like(r.x0)
+    assert not np.any(r.pc) and r.p[0] == 1.0
     r2 = smic.prepare(short)
     assert np.any(r2.pc != 0.0) and r2.p[0] != 1.0 and np.any(r2.x0 != 0.0)
     assert np.array_equal(smic.simulate(_fresh(short)).data, smic.simulate(short).data)
