@@ -119,7 +119,11 @@ void bind_options(py::module_& m) {
     const std::string d = field_doc(doc, size);
     if constexpr (std::is_same_v<T, std::vector<double>>) {
       cls.def_property(
-          name, [member](const O& o) { return readonly(Array(static_cast<py::ssize_t>((o.*member).size()), (o.*member).data())); },
+          name,
+          [member](const O& o) {
+            const std::vector<double>& v = o.*member;
+            return readonly(Array(static_cast<py::ssize_t>(v.size()), v.data()));
+          },
           [member, name](O& o, const Array& a) { o.*member = vector_from(name, a); }, d.c_str());
     } else if constexpr (std::is_same_v<T, std::vector<smic::Blend>>) {
       cls.def_property(

@@ -82,6 +82,9 @@ class RunInputs:
         raise AttributeError(f"RunInputs has no attribute {name!r}; the run's options are "
                              f"{', '.join(_core.RunOptions.fields)}, plus meta")
 
+    def __repr__(self) -> str:
+        return f"RunInputs({self.options!r}, meta keys {sorted(self.meta)})"
+
     def replace(self, **changes) -> "RunInputs":
         """A copy with some option fields changed (``run.replace(control=...)``)."""
         options = self.options.copy()
