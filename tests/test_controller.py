@@ -1,4 +1,4 @@
-"""The SMIC law (spec §1.6–§1.10) checked by its identities: V-9, V-12, V-13, V-16, V-17."""
+"""The SMIC law (docs/method.md §1.6–§1.10) checked by its identities: V-9, V-12, V-13, V-16, V-17."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def test_v9_gain_formulas_match_target_impedance(rng):
         np.testing.assert_allclose(D1, Mi @ B_m, atol=1e-10)
         np.testing.assert_allclose(D0, Mi @ K_m, atol=1e-10)
         np.testing.assert_allclose(Df, Mi @ K_f, atol=1e-10)
-    # the spec's default numbers (§2.6): K1 = 95, K2 = 13.72 / 12.0, K3 = 0.02
+    # the default numbers of docs/method.md §2.6: K1 = 95, K2 = 13.72 / 12.0, K3 = 0.02
     c = smic.scenario("model1-wall").controller
     K1, K2, K3 = compensator_gains(*(np.array(getattr(c, k)) for k in
                                      ("M_m", "B_m", "K_m", "K_f", "F1", "F2", "A")))
@@ -34,7 +34,7 @@ def test_sliding_and_fast_gain_design_numbers(model1):
     assert (k, beta) == (pytest.approx(2.0), pytest.approx(400.0))
     q0 = model1.static_equilibrium([0, 0, np.radians(60), np.radians(30)])
     H11, H12 = model1.fast_matrices(q0)
-    # spec §1.9/§2.6: the design rule gives 28.7 for zeta_f* = 0.7 at k = 2000
+    # docs/method.md §1.9/§2.6: the design rule gives 28.7 for zeta_f* = 0.7 at k = 2000
     assert fast_gain_design(H11, H12, 2000.0, 100.0, 0.7) == pytest.approx(28.7, abs=0.05)
 
 
@@ -47,8 +47,9 @@ def _impedance_residuals(r, rows):
     c = r.config.controller
     M_m, B_m, K_m, K_f, F2, A = (np.array(getattr(c, k)) for k in ("M_m", "B_m", "K_m", "K_f", "F2", "A"))
     t = r.time
-    e = np.column_stack([r[f"e.{i}"] for i in range(3)])
-    s = np.column_stack([r[f"s.{i}"] for i in range(3)])
+    m = smic.get_model(r.config.model)
+    e = np.column_stack([r[m.channel("error", row)] for row in m.task_rows])
+    s = np.column_stack([r[m.channel("sliding", row)] for row in m.task_rows])
     n = np.array(r.meta["normal"])
     F = np.column_stack([r["f.contact"] * n[0], r["f.contact"] * n[1], 0 * t])
     ef = F - np.array(r.config.task.F_d)
@@ -85,7 +86,8 @@ def test_v13_sliding_surface_invariance_on_rigid_plant(case):
     """Exact slow plant, k_m = 0, compensation on, s(0) = 0: s stays 0 and e follows (13)."""
     r = smic.simulate(smic.scenario(case), {"sim.plant": "rigid", "controller.k_m": 0.0,
                                             "sim.record_every": 1})
-    s = np.column_stack([r[f"s.{i}"] for i in range(3)])
+    m = smic.get_model(r.config.model)
+    s = np.column_stack([r[m.channel("sliding", row)] for row in m.task_rows])
     assert np.max(np.abs(s)) <= 1e-7
     # direct integration of (13) driven by the logged force: exact for a piecewise-linear
     # force (first-order hold, matrix exponential), independent of smic's integrator
@@ -100,17 +102,17 @@ def test_v13_sliding_surface_invariance_on_rigid_plant(case):
     ef = np.column_stack([r["f.contact"] * n[0], r["f.contact"] * n[1], 0 * t]) - Fd
     As = np.block([[np.zeros((3, 3)), np.eye(3)], [-Mi @ K, -Mi @ B]])
     Bs = np.vstack([np.zeros((3, 3)), -Mi @ Kf])
-    e0 = np.array([r[f"e.{i}"][0] for i in range(3)])
-    zc0 = np.array([r[f"zc.{i}"][0] for i in range(3)])
+    e0 = np.array([r[m.channel("error", row)][0] for row in m.task_rows])
+    zc0 = np.array([r[m.channel("compensator", row)][0] for row in m.task_rows])
     ed0 = -np.array(c.F1) @ e0 - np.array(c.F2) @ zc0  # s(0) = 0
     _, _, z = lsim((As, Bs, np.eye(6), np.zeros((6, 3))), ef, t, X0=np.concatenate([e0, ed0]))
-    e = np.column_stack([r[f"e.{i}"] for i in range(3)])
+    e = np.column_stack([r[m.channel("error", row)] for row in m.task_rows])
     err = np.max(np.abs(z[:, :3] - e))
     assert err <= 1e-6, err
 
 
 def test_v16_halving_dt_changes_metrics_less_than_1_percent():
-    from smic import metrics
+    from smic.paper import metrics_model1 as metrics
 
     for case in ("model1-wall", "model1-roof"):
         runs = [smic.simulate(smic.scenario(case), {"sim.dt": dt, "sim.record_every": 1})
@@ -134,7 +136,7 @@ def test_v17_impedance_equilibrium(K_m, K_f):
     r = smic.simulate(smic.scenario("model1-wall"),
                       {"controller.K_m": [K_m, K_m, 100.0], "controller.K_f": [K_f, K_f, 0.0],
                        "controller.B_m": B, "sim.t_final": 10.0})
-    assert abs(r["e.0"][-1]) < 1e-6
+    assert abs(r["e.x_e"][-1]) < 1e-6
     assert abs(r["f.contact"][-1] - 2.25) < 1e-3
 
 
@@ -142,7 +144,7 @@ def test_v13_contrast_without_compensation_the_surface_moves():
     """Paper-strict (no contact-force compensation): the contact force disturbs s (can fail)."""
     r = smic.simulate(smic.scenario("model1-wall", gains="paper_strict"),
                       {"sim.plant": "rigid", "controller.k_m": 0.0, "sim.record_every": 1})
-    assert np.max(np.abs(r["s.0"])) > 1e-4
+    assert np.max(np.abs(r["s.x_e"])) > 1e-4
 
 
 def test_classical_impedance_baseline_reaches_the_force():
@@ -189,9 +191,9 @@ def test_d2_end_effector_task_with_base_in_the_null_space():
     """[D-2]: the paper's 2x3 end-effector task, x_b tracked in the null space.
 
     The force task still works, but the base cannot be held on 0.1 t as tightly as with the
-    augmented square task (spec §2.5: the minimum-norm solution spreads motion over all DOFs).
+    augmented square task (docs/method.md §2.5: the minimum-norm solution spreads motion over all DOFs).
     """
-    from smic import metrics
+    from smic.paper import metrics_model1 as metrics
 
     aug = smic.simulate(smic.scenario("model1-wall"))
     ee = smic.simulate(smic.scenario("model1-wall"), {"task.secondary": ["x_b"]})

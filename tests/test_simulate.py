@@ -18,7 +18,7 @@ def test_public_model_api(model1):
     assert model1.coordinates == ("y", "x", "theta1", "theta2")
     assert model1.flexible == ("y",) and model1.rigid == ("x", "theta1", "theta2")
     assert model1.parameters["k"] == 2000.0 and model1.parameter_units["k"] == "N/m"
-    for ch in ("q.y", "qd.theta2", "ee.x", "ee.y", "f.contact", "u.x", "u.theta1", "s.0"):
+    for ch in ("q.y", "qd.theta2", "ee.x", "ee.y", "f.contact", "u.x", "u.theta1", "s.x_e"):
         assert ch in model1.channels
 
 
@@ -144,6 +144,7 @@ def test_non_finite_output_of_a_finite_state_stops_the_run():
     cfg = smic.scenario("model1-wall").replace({
         "environment.surface.offset": -1.75,          # 2 m of penetration at t = 0
         "environment.surface.stiffness": 1e308,       # K_w * delta overflows to inf
+        "environment.surface.initial_penetration": True,  # asked for: the test starts inside
         "sim.t_final": 0.01})
     with pytest.warns(smic.StabilityWarning):
         r = smic.simulate(cfg, on_error="return")

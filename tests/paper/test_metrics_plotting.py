@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "python" / "smic"
 
 
@@ -42,7 +42,7 @@ def _load(name: str):
         return mod
 
 
-metrics = _load("metrics")
+metrics = importlib.import_module("smic.paper.metrics_model1")
 plotting = _load("plotting")
 
 # ----------------------------------------------------------------------------------------------
@@ -87,12 +87,12 @@ def _common(t, data, case, k=K):
         data[f"qd.{c}"] = np.gradient(data[f"q.{c}"], t)
     data.setdefault("u.theta1", 3.0 + 0.2 * np.sin(t))
     data.setdefault("u.theta2", 0.3 + 0.1 * np.cos(t))
-    data["xd.2"] = 0.1 * t
-    data["e.0"] = data["ee.x"] - data["xd.0"]
-    data["e.1"] = data["ee.y"] - data["xd.1"]
-    data["e.2"] = data["q.x"] - data["xd.2"]
-    for i in range(3):
-        data[f"s.{i}"] = 1e-4 * np.tanh(data[f"e.{i}"])
+    data["xd.x_b"] = 0.1 * t
+    data["e.x_e"] = data["ee.x"] - data["xd.x_e"]
+    data["e.y_e"] = data["ee.y"] - data["xd.y_e"]
+    data["e.x_b"] = data["q.x"] - data["xd.x_b"]
+    for row in ("x_e", "y_e", "x_b"):
+        data["s." + row] = 1e-4 * np.tanh(data["e." + row])
     normal = (1.0, 0.0) if case == "wall" else (0.0, 1.0)
     meta = {
         "case": case,
@@ -144,8 +144,8 @@ def make_wall(
         "ee.y": ee_y,
         "f.contact": f,
         "u.x": f + fx_offset,
-        "xd.0": xd0,
-        "xd.1": xd1,
+        "xd.x_e": xd0,
+        "xd.y_e": xd1,
     }
     r = _common(t, data, "wall")
     r.meta.update(meta_extra or {})
@@ -184,8 +184,8 @@ def make_roof(
         "ee.y": ee_y,
         "f.contact": f,
         "u.x": np.full_like(t, fx),
-        "xd.0": xd0,
-        "xd.1": xd1,
+        "xd.x_e": xd0,
+        "xd.y_e": xd1,
     }
     return _common(t, data, "roof", k=k)
 
@@ -464,22 +464,28 @@ def _png_size(path: Path):
     return struct.unpack(">II", head[16:24])
 
 
-@pytest.mark.parametrize("maker", [make_wall, make_roof, lambda: make_wall(t0=100.0)])
-def test_plot_model1_writes_pngs(tmp_path, maker):
-    paths = plotting.plot_model1(maker(), tmp_path / "figs")
+@pytest.mark.parametrize("scenario, overrides", [("model1-wall", {}), ("model1-roof", {}),
+                                                ("model1-wall", {"sim.t_final": 2.0})],
+                         ids=["wall", "roof", "no-contact"])
+def test_plot_model1_writes_pngs(tmp_path, scenario, overrides):
+    import smic
+    from smic.paper.figures_model1 import plot_model1
+
+    r = smic.simulate(smic.scenario(scenario), overrides)
+    paths = plot_model1(r, tmp_path / "figs")
     assert len(paths) == 9 and len(set(paths)) == 9
     suffixes = ["ee_x", "ee_y", "base_x", "force", "vibration", "joints", "base_force",
                 "torques", "overview"]
     for p, suf in zip(paths, suffixes):
         assert p.exists() and p.stat().st_size > 10_000, p
-        assert p.name.endswith(f"_{suf}.png")
+        assert p.name == f"{scenario.replace('-', '_')}_{suf}.png"
     assert _png_size(paths[3]) == (960, 510)  # 6.4 x 3.4 in at 150 dpi
     assert _png_size(paths[-1]) == (1500, 1800)  # 10 x 12 in at 150 dpi
 
 
 def test_plot_channels(tmp_path):
     r = make_wall()
-    p = plotting.plot_channels(r, ["q.theta1", "u.x", "s.0"], tmp_path / "sub" / "ch.png",
+    p = plotting.plot_channels(r, ["q.theta1", "u.x", "s.x_e"], tmp_path / "sub" / "ch.png",
                                title="channels")
     assert p.exists() and p.stat().st_size > 5_000
     w, h = _png_size(p)
@@ -491,20 +497,20 @@ def test_plot_channels(tmp_path):
 
 
 def test_channel_units():
-    assert plotting._unit("q.theta1") == "rad"
-    assert plotting._unit("qd.x") == "m/s"
-    assert plotting._unit("u.theta2") == "N·m"
-    assert plotting._unit("u.x") == "N"
-    assert plotting._unit("s.1") == "m/s"
-    assert plotting._unit("q.y", {"q.y": "mm"}) == "mm"
+    units = plotting.channels.channel_units
+    r = make_wall()
+    assert units(r) == {}  # no units: labels carry the channel name alone
+    r.units = tuple(f"unit of {c}" for c in r.channels)  # parallel to r.channels
+    assert units(r)["q.theta1"] == "unit of q.theta1"
+    r.units = {"q.y": "mm"}
+    assert units(r) == {"q.y": "mm"}
 
 
 def test_plotting_needs_no_pyplot(tmp_path):
     """Importing plotting loads no matplotlib; plotting never loads pyplot."""
     code = f"""
 import importlib.util, sys
-spec = importlib.util.spec_from_file_location("p", {str(SRC / "plotting.py")!r})
-m = importlib.util.module_from_spec(spec); sys.modules["p"] = m; spec.loader.exec_module(m)
+import smic.plotting as m
 assert "matplotlib" not in sys.modules, "matplotlib imported at module import"
 import numpy as np
 class R:

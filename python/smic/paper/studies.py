@@ -4,7 +4,7 @@ Each study is a function returning a plain dict of numbers (and the raw arrays i
 plus a list of :class:`~smic.metrics.Criterion` rows for the report.  The same functions run in
 the test suite on shorter grids.
 
-1. :func:`ablation`       fast laws (26)/(27)/none, paper-strict gains, y_k options (spec §1.8, §1.9)
+1. :func:`ablation`       fast laws (26)/(27)/none, paper-strict gains, y_k options (docs/method.md §1.8, §1.9)
 2. :func:`mismatch`       SMIC vs classical impedance under controller-model errors
 3. :func:`tikhonov`       O(eps) of the slow/full difference over decades of base stiffness (V-14)
    :func:`fast_law_damping`  linearized base-mode damping with and without the fast law (V-15, S-FAST)
@@ -18,12 +18,12 @@ import math
 
 import numpy as np
 
-from .config import Config
-from .control import fast_gain_design
-from .metrics import Criterion
-from .models import get_model
-from .scenarios import scenario
-from .simulate import prepare, simulate
+from ..analysis.criteria import Criterion
+from ..config import Config
+from ..control import fast_gain_design
+from ..models import get_model
+from ..scenarios import scenario
+from ..simulate import prepare, simulate
 
 
 def _crit(id, statement, criterion, measured, limit, hard=True, paper="-", unit=""):
@@ -72,7 +72,7 @@ def force_overshoot(r) -> float:
 
 
 def _fast_gains(cfg: Config):
-    """Design-rule gains of the fast laws at the initial configuration (spec §1.9)."""
+    """Design-rule gains of the fast laws at the initial configuration (docs/method.md §1.9)."""
     model = get_model(cfg.model)
     run = prepare(cfg)
     q0 = np.array(run.x0[:model.nq])
@@ -123,7 +123,7 @@ def ablation(cases=("model1-wall", "model1-roof")) -> dict:
         f27 = by[(case, "SMIC + fast law (27)")]
         crit.append(_crit(f"A-2 {case}", "paper: the composite law (28) damps the base vibration",
                           "settling time of the base vibration with (27) / without <= 0.9 at the "
-                          "paper's k = 2000 N/m (spec §1.9: not expected, eps is not small there; "
+                          "paper's k = 2000 N/m (docs/method.md §1.9: not expected, eps is not small there; "
                           "see V-15 for the stiff base)",
                           f27["vibration_settling_s"] / max(d["vibration_settling_s"], 1e-9), 0.9,
                           hard=False))
@@ -143,7 +143,7 @@ def mismatch(errors=(-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3), case="model1-wall") 
     """
     base = scenario(case)
     rows = []
-    row_pos = 1 if case == "model1-wall" else 0  # the task row not pushed by the contact
+    row_pos = get_model("model1").task_rows[1 if case == "model1-wall" else 0]  # the row not pushed by the contact
     for law in ("smic", "impedance"):
         for err in errors:
             over = {f"controller.model.{k}": base.plant[k] * (1 + err) for k in MISMATCH_PARAMS}
@@ -161,7 +161,7 @@ def mismatch(errors=(-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3), case="model1-wall") 
                 "law": law, "error": err, "success": True,
                 "force_error_final": float(abs(np.mean(F[late]) - Fd)),
                 "force_error_rms": float(np.sqrt(np.mean((F[after] - Fd) ** 2))) if after.any() else math.nan,
-                "tracking_error_max_mm": 1e3 * float(np.max(np.abs(r[f"e.{row_pos}"]))),
+                "tracking_error_max_mm": 1e3 * float(np.max(np.abs(r[get_model(r.config.model).channel("error", row_pos)]))),
             })
     worst = lambda law: max(r["force_error_final"] for r in rows  # noqa: E731
                             if r["law"] == law and r.get("success"))
@@ -229,7 +229,7 @@ def linearize(cfg: Config, x_eq=None, h=1e-7):
     The references are frozen at t = 0 (use a hold configuration with constant references).
     Returns (A, x_eq).
     """
-    from . import _core  # noqa: F401  (the evaluation goes through the model API)
+    from .. import _core  # noqa: F401  (the evaluation goes through the model API)
 
     model = get_model(cfg.model)
     run = prepare(cfg)
@@ -296,7 +296,7 @@ def fast_law_damping(stiff=(2e5, 2e6), kp_nominal=(0.0, 10.0, 28.7),
     for ws in omega_s:
         for kp in kp_nominal:
             over = {"controller.k_s": 2 * ws * 0.05, "controller.beta": ws**2}
-            if ws == 4.0:  # spec: omega_s = 4 with K_m = 9 (slow bandwidth 3-4 rad/s)
+            if ws == 4.0:  # docs/method.md S-FAST: omega_s = 4 with K_m = 9 (slow bandwidth 3-4 rad/s)
                 over.update({"controller.K_m": 9.0, "controller.B_m": 6.0})
             if kp > 0:
                 over.update({"controller.fast": "ydot", "controller.K_p": kp})
@@ -359,7 +359,8 @@ def impedance_fit(case="model1-wall") -> dict:
     out, crit = {}, []
     for plant in ("rigid", "flexible"):
         r = simulate(scenario(case), {"sim.record_every": 1, "sim.plant": plant})
-        t, e = r.time, r[f"e.{row}"]
+        model = get_model(r.config.model)
+        t, e = r.time, r[model.channel("error", model.task_rows[row])]
         h = t[1] - t[0]
         ed = np.gradient(e, h, edge_order=2)
         edd = np.gradient(ed, h, edge_order=2)
@@ -373,7 +374,7 @@ def impedance_fit(case="model1-wall") -> dict:
         c = r.config.controller
         target = np.array([c.B_m[row][row], c.K_m[row][row], c.K_f[row][row]]) / c.M_m[row][row]
         rel = float(np.max(np.abs(coef - target) / np.abs(target)))
-        s_max = float(np.max(np.abs(r[f"s.{row}"][i:])))
+        s_max = float(np.max(np.abs(r[model.channel("sliding", model.task_rows[row])][i:])))
         out[plant] = {"fitted": coef.tolist(), "target": target.tolist(), "s_max": s_max,
                       "max_rel_error": rel}
         crit.append(_crit(f"E-1 {case} {plant}",

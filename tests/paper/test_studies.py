@@ -1,5 +1,5 @@
 """The studies of `smic reproduce` (issue 4): the claims the report makes, asserted with the
-spec's tolerances on short grids (the full scans run in the command)."""
+tolerances of docs/method.md on short grids (the full scans run in the command)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from smic import studies
+from smic.paper import studies
 
 
 def _by_id(crits):
@@ -30,7 +30,7 @@ def test_v15_fast_law_damps_a_stiff_base_and_sfast_at_nominal_k():
     assert c["V-15 k=2e+05 on"].measured >= 0.6
     assert c["V-15 k=2e+05 off"].measured <= 0.1
     z = {(r["omega_s"], r["K_p"]): r["zeta"] for r in res["sfast"]}
-    # spec §1.9: at the paper's k and omega_s = 20 a positive K_p reduces the damping ...
+    # docs/method.md §1.9: at the paper's k and omega_s = 20 a positive K_p reduces the damping ...
     assert z[(20.0, 28.7)] < z[(20.0, 0.0)]
     # ... and only helps when the slow bandwidth is 4-5 rad/s
     assert z[(4.0, 28.7)] > z[(4.0, 0.0)]
@@ -69,7 +69,7 @@ def test_sliding_surface_realises_the_target_impedance(case):
 
 
 def test_reproduce_quick_writes_report_and_figures(tmp_path):
-    from smic.reproduce import run
+    from smic.paper.reproduce import run
 
     rep = run(tmp_path, quick=True)
     md = (tmp_path / "report.md").read_text()

@@ -9,7 +9,7 @@
     criteria over their limits: each HARD criterion has a case where it, and only it, fails;
 (c) the figures are written as PNGs;
 (d) ``smic run model2-wall`` writes its outputs (subprocess, 4 s horizon);
-(e) the paper-literal scenario (s_K = 1) runs and its criteria are computed (spec §3.6: only
+(e) the paper-literal scenario (s_K = 1) runs and its criteria are computed (docs/method.md §3.6: only
     the model properties are asserted there).
 """
 
@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 
 import smic
-from smic import metrics_model2 as m2
-from smic import plotting_model2 as p2
+from smic.paper import figures_model2 as p2
+from smic.paper import metrics_model2 as m2
 
 HARD_IDS = ("M2-1", "M2-2a", "M2-2b", "M2-2c", "M2-3", "M2-4a", "M2-4b", "M2-5a", "M2-5b",
             "M2-5c", "M2-5d", "M2-6a", "M2-6b", "M2-6c", "M2-9a", "M2-9b")
@@ -147,7 +147,7 @@ def make(*, t0=2.7501, tau=0.1, f_offset=0.0, f_spike=0.0, f_gap=None, no_contac
     z_b = z_b + z_step * (t >= t_c_exact)
     th_b = (th0 + th_amp * np.sin(2 * np.pi * t)) * DEG
     ph_b = (ph0 + ph_amp * np.sin(2 * np.pi * t)) * DEG
-    # references (spec §3.8) and task errors
+    # references (docs/method.md §3.8) and task errors
     xd0 = _quintic(t, 60 * DEG, 85 * DEG, 2.0)
     xd1 = np.zeros_like(t)
     xd2, xd3, xd4 = 3.0 + 0.1 * t, _quintic(t, 3.55, 4.5, 3.0), 4.0 - 0.25 * t
@@ -178,8 +178,8 @@ def make(*, t0=2.7501, tau=0.1, f_offset=0.0, f_spike=0.0, f_gap=None, no_contac
         data[f"qd.{k}"] = np.gradient(q[k], t)
     data["qd.theta_l"], data["qd.theta_r"] = thd_l, thd_r
     data.update({"ee.x": ee_x, "ee.y": ee_y, "ee.z": ee_z, "f.contact": f})
-    for i, xd in enumerate((xd0, xd1, xd2, xd3, xd4)):
-        data[f"xd.{i}"] = xd
+    for row, xd in zip(("heading", "pitch", "x_e", "y_e", "z_e"), (xd0, xd1, xd2, xd3, xd4)):
+        data["xd." + row] = xd
     for i, n in enumerate(("theta_l", "theta_r", "theta1", "theta2", "theta3", "theta4")):
         data[f"u.{n}"] = (i + 1) * np.sin(t + i)
     meta = {"model": "model2", "case": "wall", "F_d": F_D, "K_w": 1000.0,
@@ -188,7 +188,7 @@ def make(*, t0=2.7501, tau=0.1, f_offset=0.0, f_spike=0.0, f_gap=None, no_contac
 
 
 def spec_velocity_map(q, r_w=R_W, b_w=B_W, slip=0.0):
-    """S(q) of spec §3.3 written out in NumPy (``slip`` tilts the base velocity sideways)."""
+    """S(q) of docs/method.md §3.3 written out in NumPy (``slip`` tilts the base velocity sideways)."""
     S = np.zeros((12, 9))
     S[0, 0] = S[1, 1] = S[2, 2] = 1.0
     psi = q[5] + slip
@@ -278,7 +278,7 @@ def test_synthetic_hard_failure_covers_every_hard_id():
 
 def test_lateral_velocity_from_velocity_map():
     r = make()
-    # the generated S(q) (default) and the spec's S written out agree: no lateral velocity
+    # the generated S(q) (default) and the S of docs/method.md §3.3 written out agree: no lateral velocity
     lat_gen, _ = m2.lateral_velocity(r)
     lat_spec, _ = m2.lateral_velocity(r, spec_velocity_map)
     assert np.max(np.abs(lat_gen)) < 1e-15 and np.max(np.abs(lat_spec)) < 1e-15
@@ -366,11 +366,12 @@ def _png_size(path):
 SUFFIXES = ("base", "arm", "ee", "force", "path3d", "torques", "overview")
 
 
-@pytest.mark.parametrize("kw, prefix", [({}, None), ({"no_contact": True}, "nc")],
+@pytest.mark.parametrize("overrides, prefix", [({}, None), ({"sim.t_final": 2.0}, "nc")],
                          ids=["contact", "no-contact"])
-def test_plot_model2_writes_pngs(tmp_path, kw, prefix):
+def test_plot_model2_writes_pngs(tmp_path, overrides, prefix):
     # coarse sampling keeps the drawing fast; the figures do not depend on it
-    paths = p2.plot_model2(make(h=0.01, **kw), tmp_path / "figs", prefix=prefix, dpi=50)
+    r = smic.simulate(smic.scenario("model2-wall"), {"sim.record_every": 50, **overrides})
+    paths = p2.plot_model2(r, tmp_path / "figs", prefix=prefix, dpi=50)
     assert [p.name for p in paths] == [f"{prefix or 'model2_wall'}_{s}.png" for s in SUFFIXES]
     for p in paths:
         assert p.parent == tmp_path / "figs" and p.stat().st_size > 5_000, p
@@ -383,10 +384,10 @@ def test_plot_model2_needs_no_pyplot(tmp_path):
     code = f"""
 import sys
 sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})
-import smic.plotting_model2 as p2
+import smic, smic.paper.figures_model2 as p2
 assert "matplotlib" not in sys.modules, "matplotlib imported at module import"
-from test_model2_results import make
-p2.plot_model2(make(h=0.02), {str(tmp_path)!r}, dpi=30)
+r = smic.simulate(smic.scenario("model2-wall"), {{"sim.t_final": 0.5, "sim.record_every": 50}})
+p2.plot_model2(r, {str(tmp_path)!r}, dpi=30)
 assert "matplotlib.pyplot" not in sys.modules, "pyplot was imported"
 print("ok")
 """
@@ -409,8 +410,8 @@ def test_cli_run_model2(tmp_path):
                         str(out), "--set", "sim.t_final=4.0"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert "acceptance criteria (spec §3.10)" in p.stdout
-    assert "mean contact force, last 2 s" in p.stdout
+    assert "acceptance criteria" in p.stdout and "M2-9a" in p.stdout
+    assert "F_final" in p.stdout and "deflection_peak.z_b" in p.stdout
     rep = json.loads((out / "summary.json").read_text())
     assert rep["model"] == "model2" and rep["success"]
     ids = [c["id"] for c in rep["criteria"]]
@@ -418,7 +419,7 @@ def test_cli_run_model2(tmp_path):
     crit = {c["id"]: c for c in rep["criteria"]}
     assert crit["M2-1"]["passed"]  # contact before 4 s
     assert crit["M2-3"]["measured"] is None and not crit["M2-3"]["passed"]  # t_c + 2 s > T
-    assert rep["summary"]["t_end"] == pytest.approx(4.0)
+    assert rep["t_end"] == pytest.approx(4.0)
     assert sorted(rep["figures"]) == sorted(f"model2_wall_{s}.png" for s in SUFFIXES)
     for name in rep["figures"]:
         assert (out / name).stat().st_size > 10_000
