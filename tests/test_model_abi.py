@@ -167,3 +167,41 @@ def test_a_failing_cl_init_is_a_status(build):
     assert r["status_name"] == "initial compensator state error" == _core.status_text(
         _core.Status.INIT_ERROR)
     assert (r["fail_step"], r["nstep"], r["rows"]) == (0, 0, 0)  # no step, nothing recorded
+
+
+# --------------------------------------------------------------------------- entry offsets
+
+
+@pytest.mark.parametrize("name", _core.list_models())
+def test_entry_offsets_are_the_role_channels(name):
+    """The offsets the generator wrote into the entry (the core reads no manifest for them) are
+    where the manifest's roles put the input, contact force and sigma_min channels and k_m."""
+    import smic
+
+    model, core = smic.get_model(name), _core.get_model(name)
+    nx = core.nx
+    actuated = [r["coordinate"] for r in model.roles["actuated"]]
+    want_u = [model.channels.index(model.channel("input", c)) - nx for c in actuated]
+    assert want_u == list(range(core.aux_u, core.aux_u + core.nslow))
+    assert core.aux_contact == model.channels.index(model.channel("contact_force")) - nx
+    assert core.aux_sigma_min == model.channels.index(model.channel("sigma_min")) - nx
+    k_m = next(e for e in model.layouts["pc"]["entries"] if e["name"] == "k_m")
+    assert core.pc_k_m == k_m["offset"]
+
+
+def test_entry_offsets_reject_scattered_inputs():
+    """The zero-order hold reads the inputs as one block: a manifest whose input channels are
+    not contiguous (here two swapped) cannot be emitted."""
+    import copy
+
+    import smic
+    from smic_codegen.emit import entry_offsets
+
+    manifest = smic.get_model("model1").manifest
+    assert entry_offsets(manifest)["aux_u"] == _core.get_model("model1").aux_u
+    bad = copy.deepcopy(manifest)
+    aux = bad["channels"]["aux"]
+    u = aux.index(next(iter(bad["roles"]["channels"]["input"].values())))
+    aux[u], aux[u + 1] = aux[u + 1], aux[u]
+    with pytest.raises(ValueError, match="input channels .* are not contiguous in this order"):
+        entry_offsets(bad)

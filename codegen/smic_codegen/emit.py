@@ -137,29 +137,39 @@ def _c_string(text: str, width: int = 100) -> str:
 
 
 def entry_offsets(manifest: dict) -> dict:
-    """The offsets of the model entry the core reads (ABI v2), from the channel list and the pc
-    layout; -1 where the model has none.
+    """The offsets of the model entry the core reads (ABI v2), found by role in the manifest's
+    ``roles`` section and the ``pc`` layout (no channel name is spelled here); -1 where the model
+    has none.
 
     Returns
     -------
     dict
-        ``aux_u`` (aux index of the first of the ``nu`` applied-torque channels ``u.*``),
-        ``aux_contact`` (``f.contact``), ``aux_sigma_min`` (``jac.sigma_min``), ``pc_k_m``
-        (offset of ``k_m`` in ``pc``), in the order of the entry struct.
+        ``aux_u`` (aux index of the first of the ``nu`` input channels, role ``input``),
+        ``aux_contact`` (role ``contact_force``), ``aux_sigma_min`` (role ``sigma_min``),
+        ``pc_k_m`` (offset of ``k_m`` in ``pc``), in the order of the entry struct.
+
+    Raises
+    ------
+    ValueError
+        If the input channels are not ``nu`` contiguous aux channels (the zero-order hold reads
+        them as one block).
     """
     aux = manifest["channels"]["aux"]
+    by_role = manifest["roles"]["channels"]
+
+    def index(role: str) -> int:
+        name = by_role.get(role)
+        return aux.index(name) if isinstance(name, str) and name in aux else -1
+
+    inputs = list(by_role.get("input", {}).values())
+    u = aux.index(inputs[0]) if inputs and inputs[0] in aux else -1
     nu = manifest["dims"]["nu"]
-    u = next((i for i, c in enumerate(aux) if c.startswith("u.")), -1)
-    # the zero-order hold reads u as one contiguous block of nu channels
-    block = aux[u:u + nu] if u >= 0 else []
-    if u >= 0 and (len(block) != nu or not all(c.startswith("u.") for c in block)):
-        raise ValueError(f"aux channels {aux}: the applied torques u.* are not {nu} contiguous "
-                         "channels")
+    if u >= 0 and aux[u:u + nu] != inputs:
+        raise ValueError(f"aux channels {aux}: the {nu} input channels {inputs} are not "
+                         "contiguous in this order")
     pc = {e["name"]: e["offset"] for e in manifest["layouts"]["pc"]["entries"]}
-    return {"aux_u": u,
-            "aux_contact": aux.index("f.contact") if "f.contact" in aux else -1,
-            "aux_sigma_min": aux.index("jac.sigma_min") if "jac.sigma_min" in aux else -1,
-            "pc_k_m": pc.get("k_m", -1)}
+    return {"aux_u": u, "aux_contact": index("contact_force"),
+            "aux_sigma_min": index("sigma_min"), "pc_k_m": pc.get("k_m", -1)}
 
 
 def entry_c(name: str, manifest: dict, banner: str) -> str:

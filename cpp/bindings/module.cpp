@@ -125,6 +125,11 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("np", &smic::Model::np)
       .def_readonly("npc", &smic::Model::npc)
       .def_readonly("npe", &smic::Model::npe)
+      // offsets from the model entry (ABI v2, written by the generator; -1: absent)
+      .def_readonly("aux_u", &smic::Model::aux_u, "aux index of the first input channel")
+      .def_readonly("aux_contact", &smic::Model::aux_contact, "aux index of the contact force")
+      .def_readonly("aux_sigma_min", &smic::Model::aux_sigma_min, "aux index of jac.sigma_min")
+      .def_readonly("pc_k_m", &smic::Model::pc_k_m, "offset of k_m in pc")
       .def_property_readonly("nchan", &smic::Model::nchan)
       .def_property_readonly("functions",
                              [](const smic::Model& md) {
