@@ -1,5 +1,6 @@
 """Failure status Status.ILL_CONDITIONED (4), "ill-conditioned task Jacobian" (issue 7): the
-channel jac.sigma_min, the recorder's DLS check against sim.min_dls_ratio, single runs, batches and validation.
+channel jac.sigma_min, the recorder's DLS check against sim.min_dls_ratio, single runs, batches
+and validation.
 
 The driving scenario: model 1 without contact, the end effector asked to rise at 0.1 m/s with
 x_e and the base held, i.e. beyond the reach L1 + L2 after about 0.35 s, so the elbow
