@@ -75,7 +75,7 @@ def _prepared(cfg, points):
 def _runner(model, runs, threads):
     job = _core.BatchJob(_core.get_model(model), metric_channel_indices(smic.get_model(model)))
     for r, metric in runs:
-        job.add(r.core_kwargs(), metric)
+        job.add(r.options, metric)
     job.start(threads)
     job.wait()
     return job
@@ -172,7 +172,7 @@ def main(argv=None) -> int:
     def add_only():
         job = _core.BatchJob(_core.get_model("model1"), chans)
         for r, metric in runs:
-            job.add(r.core_kwargs(), metric)
+            job.add(r.options, metric)
         return job
 
     ta = _best(add_only, a.repeat)[0]

@@ -136,6 +136,42 @@ def _c_string(text: str, width: int = 100) -> str:
     return "\n".join(out) if out else '""'
 
 
+def entry_offsets(manifest: dict) -> dict:
+    """The offsets of the model entry the core reads (ABI v2), found by role in the manifest's
+    ``roles`` section and the ``pc`` layout (no channel name is spelled here); -1 where the model
+    has none.
+
+    Returns
+    -------
+    dict
+        ``aux_u`` (aux index of the first of the ``nu`` input channels, role ``input``),
+        ``aux_contact`` (role ``contact_force``), ``aux_sigma_min`` (role ``sigma_min``),
+        ``pc_k_m`` (offset of ``k_m`` in ``pc``), in the order of the entry struct.
+
+    Raises
+    ------
+    ValueError
+        If the input channels are not ``nu`` contiguous aux channels (the zero-order hold reads
+        them as one block).
+    """
+    aux = manifest["channels"]["aux"]
+    by_role = manifest["roles"]["channels"]
+
+    def index(role: str) -> int:
+        name = by_role.get(role)
+        return aux.index(name) if isinstance(name, str) and name in aux else -1
+
+    inputs = list(by_role.get("input", {}).values())
+    u = aux.index(inputs[0]) if inputs and inputs[0] in aux else -1
+    nu = manifest["dims"]["nu"]
+    if u >= 0 and aux[u:u + nu] != inputs:
+        raise ValueError(f"aux channels {aux}: the {nu} input channels {inputs} are not "
+                         "contiguous in this order")
+    pc = {e["name"]: e["offset"] for e in manifest["layouts"]["pc"]["entries"]}
+    return {"aux_u": u, "aux_contact": index("contact_force"),
+            "aux_sigma_min": index("sigma_min"), "pc_k_m": pc.get("k_m", -1)}
+
+
 def entry_c(name: str, manifest: dict, banner: str) -> str:
     """The model's entry file: its function table and manifest as a ``smic_model_entry``.
 
@@ -157,14 +193,23 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
         rows.append(f'  {{"{f["name"]}", &{sym}, &{sym}_work, {len(f["inputs"])}, '
                     f'{len(f["outputs"])}, {sym}_in_sizes, {sym}_out_rows, {sym}_out_cols}},')
     dm = manifest["dims"]
+    offsets = ",\n".join(f"  .{k} = {v}" for k, v in entry_offsets(manifest).items())
     lines += [f"static const smic_function_entry smic_{name}_functions[] = {{", *rows, "};", "",
               f"static const char smic_{name}_manifest[] =",
               _c_string(json.dumps(manifest, indent=1)) + ";", "",
               f"static const smic_model_entry smic_{name}_entry = {{",
-              f'  SMIC_MODEL_ABI_VERSION, "{name}", smic_{name}_functions,',
-              f"  sizeof(smic_{name}_functions) / sizeof(smic_{name}_functions[0]),",
-              f"  smic_{name}_manifest, {dm['nq']}, {dm['nv']}, {dm['ny']}, {dm['m']}, "
-              f"{dm['dim_ee']}, {1 if dm['velocity_is_qdot'] else 0}}};", "",
+              "  .abi_version = SMIC_MODEL_ABI_VERSION,",
+              "  .struct_size = sizeof(smic_model_entry),",
+              "  .function_entry_size = sizeof(smic_function_entry),",
+              f'  .generator_version = "{manifest["versions"]["smic_codegen"]}",',
+              f'  .name = "{name}",',
+              f"  .functions = smic_{name}_functions,",
+              f"  .n_functions = sizeof(smic_{name}_functions) / sizeof(smic_{name}_functions[0]),",
+              f"  .manifest = smic_{name}_manifest,",
+              f"  .nq = {dm['nq']}, .nv = {dm['nv']}, .ny = {dm['ny']}, .m = {dm['m']}, "
+              f".dim_ee = {dm['dim_ee']},",
+              f"  .velocity_is_qdot = {1 if dm['velocity_is_qdot'] else 0},",
+              offsets + "};", "",
               f"const smic_model_entry* smic_{name}_model_entry(void) {{ return &smic_{name}_entry; }}",
               "#ifdef SMIC_MODEL_SHARED",
               "__attribute__((visibility(\"default\"))) const smic_model_entry* "
