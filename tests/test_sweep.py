@@ -93,7 +93,7 @@ def test_decimated_trajectories_are_every_nth_sample(short_cfg):
 
 
 def test_point_configs_equal_config_replace(short_cfg):
-    from smic.sweep import _Builder
+    from smic.sweep.runner import _Builder
 
     b = _Builder(short_cfg)
     for p in MIXED:

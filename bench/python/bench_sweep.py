@@ -39,7 +39,7 @@ import smic
 from smic import _core
 from smic.simulate import prepare
 from smic.analysis import MetricParams, metric_channel_indices
-from smic.sweep import _Builder
+from smic.sweep.runner import _Builder
 
 
 def _load() -> str:

@@ -1,0 +1,228 @@
+"""The local batch runner of a sweep: configs built per point, the C++ thread pool, results collected."""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+from .. import _core
+from ..analysis import MetricParams, metric_channel_indices, metric_names
+from ..config import Config
+from ..exceptions import ConfigError
+from ..models import get_model
+from ..simulate import prepare
+from .designs import _Design
+
+
+# status code -> description: the core's (one source: smic._core.Status) plus the sweep's own
+_STATUS = {int(s): _core.status_text(s) for s in _core.Status}
+_CONFIG_ERROR = -1  # status code of a point whose configuration is invalid
+_PREPARE_ERROR = -2  # status code of a point whose inputs could not be computed (prepare)
+_STATUS[_CONFIG_ERROR] = "config error"
+_STATUS[_PREPARE_ERROR] = "prepare error"
+_MAX_CHUNK = 1024
+
+
+# ----------------------------------------------------------------------------------------------
+# configs of the points: exactly Config.replace, without re-serialising the base every time
+
+
+class _Builder:
+    """``base.replace(point)`` for many points.
+
+    ``Config.replace`` is ``to_dict`` + ``_set_path`` + ``Config.from_dict`` (all validation,
+    cross-section checks included); here the base's dict is serialised once and each point
+    starts from a fresh unpickled copy of it (several times cheaper than ``to_dict``).
+    """
+
+    def __init__(self, base: Config):
+        import pickle
+
+        self.base = base
+        self._blob = pickle.dumps(base.to_dict(), protocol=pickle.HIGHEST_PROTOCOL)
+        self._loads = pickle.loads
+
+    def build(self, point) -> Config:
+        from ..config.paths import _set_path
+
+        if not point:
+            return self.base
+        d = self._loads(self._blob)
+        for path, value in point.items():
+            _set_path(d, path, value)
+        return Config.from_dict(d)
+
+
+def _check_paths(base: Config, design: _Design) -> None:
+    """Bad dotted paths fail now, not as one 'config error' row per point."""
+    for path in design.columns:
+        if path.split(".")[0] in ("model", "name"):
+            raise ConfigError(f"{path}: cannot be swept (one model per sweep; run one sweep per "
+                              "model)")
+        try:
+            base.get(path)
+            continue
+        except ConfigError:
+            pass
+        first = design.point(0)[path]
+        try:
+            base.replace({path: first})
+        except ConfigError as exc:
+            raise ConfigError(f"swept path {path!r}: {exc}") from None
+
+
+# ----------------------------------------------------------------------------------------------
+# execution
+
+
+class _Raw:
+    """Per-run outputs of a sweep (columns), filled chunk by chunk."""
+
+    def __init__(self, n, n_metrics, want_traj):
+        self.metrics = np.full((n, n_metrics), np.nan)
+        self.status = np.full(n, _core.Status.CANCELLED, dtype=np.int64)
+        self.nstep = np.zeros(n, dtype=np.int64)
+        self.fail_step = np.full(n, -1, dtype=np.int64)
+        self.fail_time = np.full(n, np.nan)
+        self.message = [""] * n
+        self.traj = [None] * n if want_traj else None
+
+    def as_dict(self, sl=slice(None)):
+        return {"metrics": self.metrics[sl], "status": self.status[sl], "nstep": self.nstep[sl],
+                "fail_step": self.fail_step[sl], "fail_time": self.fail_time[sl],
+                "message": self.message[sl], "traj": None if self.traj is None else self.traj[sl]}
+
+
+def _fail_message(model, status, step, t, index, value) -> str:
+    names = model.channels
+    comp = names[index] if 0 <= index < len(names) else "?"
+    return f"{_STATUS[status]} at step {step} (t = {t:.6g} s) in {comp} = {value!r}"
+
+
+def _collect(job, entries, raw: _Raw, model, traj_every):
+    res = job.results()
+    for j, (i, cfg, meta) in enumerate(entries):
+        st = int(res["status"][j])
+        raw.status[i] = st
+        raw.metrics[i] = res["metrics"][j]
+        raw.nstep[i] = res["nstep"][j]
+        if st not in (_core.Status.OK, _core.Status.CANCELLED):
+            raw.fail_step[i] = res["fail_step"][j]
+            raw.fail_time[i] = res["fail_time"][j]
+            raw.message[i] = _fail_message(model, st, int(res["fail_step"][j]),
+                                           float(res["fail_time"][j]),
+                                           int(res["fail_index"][j]),
+                                           float(res["fail_value"][j]))
+        elif st == _core.Status.CANCELLED and res["nstep"][j] > 0:
+            raw.message[i] = f"cancelled after {int(res['nstep'][j])} steps"
+        if raw.traj is not None:
+            raw.traj[i] = (cfg, meta, _core_out(model, job.trajectory(j), res, j))
+
+
+def _core_out(model, tr, res, j) -> dict:
+    """The dict of ``_core.simulate`` for run j of a batch (its decimated trajectory)."""
+    idx = int(res["fail_index"][j])
+    state = np.full(model.nq + model.nv + 2 * model.m, np.nan)
+    if 0 <= idx < len(state):  # idx >= nx names an aux channel (non-finite output)
+        state[idx] = res["fail_value"][j]
+    return {"time": tr["time"], "data": tr["data"],
+            "status": _core.Status(int(res["status"][j])),
+            "status_name": _STATUS.get(int(res["status"][j]), "?"),
+            "fail_step": int(res["fail_step"][j]), "fail_time": float(res["fail_time"][j]),
+            "fail_index": idx, "fail_state": state, "fail_value": float(res["fail_value"][j]),
+            "nstep": int(res["nstep"][j])}
+
+
+def _sim_results(model, traj) -> list:
+    """(cfg or cfg dict, meta, core out) per run -> SimResult (None where nothing ran)."""
+    from ..result import SimResult
+
+    out = []
+    for item in traj:
+        if item is None:
+            out.append(None)
+            continue
+        cfg, meta, core = item
+        cfg = Config.from_dict(cfg) if isinstance(cfg, Mapping) else cfg
+        out.append(SimResult.from_core(model, cfg, meta, core))
+    return out
+
+
+def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, traj_every,
+               bar, on_interrupt) -> tuple[_Raw, bool]:
+    """Run the points `indices` of `design` on the C++ pool; returns (raw outputs, interrupted).
+
+    Pipeline: the calling thread prepares chunk k+1 (Python: config, prepare) while the pool
+    runs chunk k with the GIL released; at most one chunk runs at a time, so the pool never
+    uses more than `threads` threads for this sweep.
+    """
+    model = get_model(base.model)
+    core_model = _core.get_model(base.model)
+    channels = metric_channel_indices(model)
+    builder = _Builder(base)
+    n = len(indices)
+    raw = _Raw(n, len(metric_names(model)), traj_every > 0)
+    keep_cfg = traj_every > 0
+    running = None  # (job, entries)
+    done_before = [0]
+
+    def tick(k):
+        if bar is not None:
+            bar.update(done_before[0] + k - bar.n)
+
+    def finish(job_entries):
+        job, entries = job_entries
+        job.wait(progress=tick if bar is not None else None)
+        _collect(job, entries, raw, model, traj_every)
+        done_before[0] += len(entries)
+        tick(0)
+
+    chunk = max(1, min(2 * threads, chunk_size))  # small first chunk: the pool starts at once
+    start = 0
+    try:
+        while start < n:
+            stop = min(n, start + chunk)
+            job = _core.BatchJob(core_model, channels, traj_every)
+            entries = []
+            for pos in range(start, stop):
+                try:
+                    cfg = builder.build(design.point(indices[pos]))
+                    run = prepare(cfg)
+                except ConfigError as exc:
+                    raw.status[pos] = _CONFIG_ERROR
+                    raw.message[pos] = str(exc)
+                    done_before[0] += 1
+                    continue
+                except Exception as exc:  # noqa: BLE001 - one bad point must not end the sweep
+                    raw.status[pos] = _PREPARE_ERROR
+                    raw.message[pos] = f"{type(exc).__name__}: {exc}"
+                    done_before[0] += 1
+                    continue
+                job.add(run.options, MetricParams.of(cfg, model).core())
+                entries.append((pos, cfg if keep_cfg else None, run.meta if keep_cfg else None))
+            if running is not None:
+                finish(running)
+                running = None
+            job.start(threads)
+            running = (job, entries)
+            start = stop
+            chunk = min(chunk * 2, chunk_size)
+        if running is not None:
+            finish(running)
+            running = None
+    except KeyboardInterrupt:
+        if running is not None:
+            job, entries = running
+            job.cancel()
+            job.join()
+            _collect(job, entries, raw, model, traj_every)
+        if on_interrupt == "raise":
+            raise
+        return raw, True
+    except BaseException:
+        if running is not None:
+            running[0].cancel()
+            running[0].join()
+        raise
+    return raw, False
