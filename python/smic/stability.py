@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _core
 from .models import get_model
 
 #: warn when dt exceeds this fraction of the stability limit of a mode
@@ -193,12 +194,12 @@ def _initial_inputs(model, run):
     ref = np.concatenate([run.ref_x0, run.ref_v0, np.zeros(m), run.F_d])
     road = np.zeros(3 * ny)
     if run.road_t0 <= 0.0:
-        if run.road_kind == 1:  # step
+        if run.road_kind == _core.RoadKind.STEP:
             road[:ny] = run.road_amp
-        elif run.road_kind == 2:  # sine: u = 0, u' = A w
+        elif run.road_kind == _core.RoadKind.SINE:  # u = 0, u' = A w
             road[ny:2 * ny] = run.road_amp * 2 * math.pi * run.road_freq
     hold = np.zeros(1 + model.nslow)
-    if run.control == 2:
+    if run.control == _core.ControlMode.FIXED:
         hold[0], hold[1:] = 1.0, run.u_fixed
     x = np.concatenate([run.x0, np.zeros(2 * m)])
     args = (ref, road, run.p, run.pm, run.pc, run.pe, hold)
