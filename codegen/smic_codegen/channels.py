@@ -128,7 +128,8 @@ def roles(d: ModelDescription) -> dict:
     dict
         ``task_rows`` (name, unit, angle), ``flexible`` (coordinate, unit), ``actuated``
         (coordinate, unit of its input, input channel), ``end_effector_axes``,
-        ``contact_surfaces`` and ``channels``: per channel role, ``{member: channel}`` or, for
+        ``contact_surfaces``, ``limits`` (coordinate, lower, upper, velocity, effort; None
+        where not given) and ``channels``: per channel role, ``{member: channel}`` or, for
         a scalar role, the channel name.
     """
     channels = {}
@@ -145,5 +146,6 @@ def roles(d: ModelDescription) -> dict:
         "actuated": [{"coordinate": c, "unit": u, "channel": inputs[c]} for c, u in _actuated(d)],
         "end_effector_axes": list(d.ee_axes),
         "contact_surfaces": [dict(c) for c in d.contact_surfaces],
+        "limits": [dict(lim) for lim in d.joint_limits],
         "channels": channels,
     }

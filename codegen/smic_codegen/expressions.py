@@ -17,7 +17,7 @@ import math
 
 from .errors import SpecError, suggest
 
-__all__ = ["FUNCTIONS", "WORLD_AXES", "parse_expression", "expression_names", "numeric_value",
+__all__ = ["FUNCTIONS", "WORLD_AXES", "EE_NAMES", "parse_expression", "expression_names", "numeric_value",
            "evaluate", "is_number", "is_expr"]
 
 #: functions an expression may call, with their float implementations
@@ -26,6 +26,9 @@ _FLOAT_FUNCTIONS = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "sqrt": m
 FUNCTIONS = tuple(_FLOAT_FUNCTIONS)
 #: world axes an end-effector component ``ee.<axis>`` may name
 WORLD_AXES = ("x", "y", "z")
+#: every end-effector quantity a task row may name: position components, then the orientation
+#: of the end-effector frame (roll, pitch, yaw: ``R = Rz(yaw) Ry(pitch) Rx(roll)``)
+EE_NAMES = WORLD_AXES + ("roll", "pitch", "yaw")
 
 
 _GRAMMAR = ("numbers, parameter names, + - * / **, unary -/+, parentheses and calls of "
@@ -51,10 +54,10 @@ def _walk_names(node, text: str, allow_ee: bool, out: set):
         return
     if isinstance(node, ast.Attribute):
         if (allow_ee and isinstance(node.value, ast.Name) and node.value.id == "ee"
-                and node.attr in WORLD_AXES):
+                and node.attr in EE_NAMES):
             out.add("ee." + node.attr)
             return
-        where = "ee.x, ee.y, ee.z" if allow_ee else "no attributes"
+        where = ", ".join("ee." + a for a in EE_NAMES) if allow_ee else "no attributes"
         raise SpecError(f"attribute {ast.unparse(node)!r} is not allowed (allowed: {where})")
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
         _walk_names(node.operand, text, allow_ee, out)
@@ -84,7 +87,8 @@ def parse_expression(text: str, *, allow_ee: bool = False) -> tuple[ast.AST, fro
     text : str
         For example ``"L1/2"``, ``"-b"``, ``"0.5*L2 + 0.1"``, ``"sqrt(I1)"``.
     allow_ee : bool
-        Allow ``ee.x``, ``ee.y``, ``ee.z`` (task-row expressions).
+        Allow ``ee.x``, ``ee.y``, ``ee.z``, ``ee.roll``, ``ee.pitch``, ``ee.yaw`` (task-row
+        expressions).
 
     Returns
     -------

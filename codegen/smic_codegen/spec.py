@@ -42,6 +42,12 @@ __all__ = [
 ]
 
 
+#: ``emit_coriolis_matrix = None`` emits ``C(q, qd)`` up to this many coordinates: its cost
+#: grows as nq^3 symbolic derivatives of M (measured: it doubles the cold compile of a
+#: 9-12-coordinate arm, bench/user_models.py), and nothing in a run uses it
+CORIOLIS_AUTO_MAX_COORDINATES = 6
+
+
 @dataclass(frozen=True, kw_only=True)
 class ModelSpec:
     """A complete model description (validated on construction).
@@ -68,8 +74,10 @@ class ModelSpec:
     end_effector : EndEffectorSpec
     task : tuple of TaskRowSpec
     contact_surfaces : tuple of ContactSurfaceSpec
-    emit_coriolis_matrix : bool
-        Emit ``C(q, qd)`` (differentiates M: only for small models).
+    emit_coriolis_matrix : bool or None
+        Emit ``C(q, qd)`` (differentiates M: only for small models).  None (the default): emit
+        it for at most :data:`CORIOLIS_AUTO_MAX_COORDINATES` coordinates
+        (:attr:`emits_coriolis_matrix`).
 
     Raises
     ------
@@ -89,7 +97,7 @@ class ModelSpec:
     end_effector: EndEffectorSpec | None = None
     task: tuple = ()
     contact_surfaces: tuple = ()
-    emit_coriolis_matrix: bool = True
+    emit_coriolis_matrix: bool | None = None
 
     def __post_init__(self):
         normalise(self, "parameters", "gravity", "joints", "bodies", "arms", "task",
@@ -111,10 +119,30 @@ class ModelSpec:
         return self._all_bodies
 
     @property
+    def all_parameters(self) -> tuple:
+        """Every parameter: ``parameters``, then those the arms make (``arms[].parameters``)."""
+        return self.parameters + self._arm_parameters
+
+    @property
+    def emits_coriolis_matrix(self) -> bool:
+        """Whether ``C(q, qd)`` is generated (``emit_coriolis_matrix``, or by size if None)."""
+        if self.emit_coriolis_matrix is None:
+            return len(self.coordinates) <= CORIOLIS_AUTO_MAX_COORDINATES
+        return self.emit_coriolis_matrix
+
+    @property
+    def end_effector_frame(self) -> tuple:
+        """``(joint, point, rotation)``: the end effector resolved to a joint frame, the contact
+        point in it (3 expressions) and the end-effector frame's orientation in it (3x3 tuple,
+        None for the joint frame's own)."""
+        return self._ee_frame
+
+    @property
     def coordinates(self) -> tuple:
-        """Coordinate names q (flexible first)."""
+        """Coordinate names q (flexible first); a mimic follower is none."""
         flex = tuple(self.flexible.coordinates)
-        return flex + tuple(j.name for j in self.all_joints if j.name not in flex)
+        return flex + tuple(j.name for j in self.all_joints
+                            if j.name not in flex and j.mimic is None)
 
     @property
     def velocities(self) -> tuple:
@@ -126,7 +154,8 @@ class ModelSpec:
         pose = (b.x, b.y, b.heading)
         wheels = (b.left_wheel, b.right_wheel)
         rest = tuple(j.name for j in self.all_joints
-                     if j.name not in flex and j.name not in pose and j.name not in wheels)
+                     if j.name not in flex and j.name not in pose and j.name not in wheels
+                     and j.mimic is None)
         return flex + wheels + rest
 
     @property
@@ -138,14 +167,20 @@ class ModelSpec:
         return len(self.velocities) - self.ny
 
     def flattened(self) -> "ModelSpec":
-        """The same model with the URDF arms expanded into ``joints``/``bodies`` (numbers).
+        """The same model with the URDF arms expanded into ``parameters``/``joints``/``bodies``
+        and the end effector given by joint frame (``point``, ``rotation``), not by link.
 
         Its :meth:`to_dict` is a content key that covers the URDF files' contents.
         """
-        if not self.arms:
+        if not self.arms and self.end_effector.link is None:
             return self
-        return dataclasses.replace(self, joints=self.joints + self._arm_joints,
-                                   bodies=self.bodies + self._arm_bodies, arms=())
+        joint, point, rotation = self._ee_frame
+        ee = dataclasses.replace(self.end_effector, joint=joint, link=None, point=point,
+                                 rotation=rotation)
+        return dataclasses.replace(self, parameters=self.all_parameters,
+                                   joints=self.joints + self._arm_joints,
+                                   bodies=self.bodies + self._arm_bodies, arms=(),
+                                   end_effector=ee)
 
     # --- dict ----------------------------------------------------------------------------------
     @classmethod

@@ -16,9 +16,9 @@ from pathlib import Path
 
 from .errors import SpecError, fail, suggest
 from .spec_parts import (ArmSpec, BodySpec, ContactSurfaceSpec, DiffDriveBase, EndEffectorSpec,
-                         FlexibleSpec, JointSpec, Parameter, SpringSpec, SuspensionSpec,
-                         TaskRowSpec)
-from .urdf import load_urdf
+                         FlexibleSpec, JointLimits, JointSpec, MimicSpec, Parameter, SpringSpec,
+                         SuspensionSpec, Table, TaskRowSpec)
+from .urdf import import_urdf, package_file
 
 __all__ = ["read_table", "read_list", "TOP_LEVEL_READERS", "model_fields_from_dict", "read_toml",
            "read_arm", "to_plain", "toml_loads", "toml_string", "dict_to_toml"]
@@ -53,10 +53,22 @@ def read_table(cls, d, path: str, nested=None, **extra):
     return cls(**kw, **extra)
 
 
-def read_list(cls, v, path: str, **kw):
+def _table_list(v, path: str):
     if isinstance(v, dict) or not isinstance(v, (list, tuple)):
         fail(path, v, "expected an array of tables ([[...]] in TOML, a list of dicts)")
-    return tuple(read_table(cls, x, f"{path}[{i}]", **kw) for i, x in enumerate(v))
+    return v
+
+
+def read_list(cls, v, path: str, **kw):
+    return tuple(read_table(cls, x, f"{path}[{i}]", **kw) for i, x in enumerate(
+        _table_list(v, path)))
+
+
+def read_joint(d, path):
+    """A ``[[joints]]`` table, with its ``mimic`` and ``limits`` sub-tables."""
+    return read_table(JointSpec, d, path, nested={
+        "mimic": lambda v, p: read_table(MimicSpec, v, p),
+        "limits": lambda v, p: read_table(JointLimits, v, p)})
 
 
 def _flexible_from(d, path):
@@ -68,7 +80,8 @@ def _flexible_from(d, path):
 #: readers of the top-level tables of a description: key -> reader(value, path, base_dir)
 TOP_LEVEL_READERS = {
     "parameters": lambda v, p, b: read_list(Parameter, v, p),
-    "joints": lambda v, p, b: read_list(JointSpec, v, p),
+    "joints": lambda v, p, b: tuple(read_joint(x, f"{p}[{i}]") for i, x in enumerate(
+        _table_list(v, p))),
     "bodies": lambda v, p, b: read_list(BodySpec, v, p),
     "flexible": lambda v, p, b: _flexible_from(v, p),
     "base": lambda v, p, b: read_table(DiffDriveBase, v, p),
@@ -146,25 +159,31 @@ def read_toml(source, base_dir=None) -> tuple[dict, object]:
     return data, base_dir
 
 
-def read_arm(arm, path: str) -> tuple[list, list]:
-    """Expand one URDF arm into ``(path, JointSpec)`` and ``(path, BodySpec)`` entries.
+def read_arm(arm, path: str) -> tuple[list, list, list, dict]:
+    """Expand one URDF arm into ``(path, JointSpec)``, ``(path, BodySpec)`` and
+    ``(path, Parameter)`` entries and its link frames.
 
     The arm's own fields are validated before (:mod:`smic_codegen.validate`); the paths name the
     URDF joint or link (``arms[0] (URDF joint 'j1')``) for the messages of the later checks.
     """
     source = arm.urdf if arm.urdf is not None else arm.urdf_text
     try:
-        jd, bd = load_urdf(source, parent=arm.parent, origin=arm.origin, rpy=arm.rpy,
-                           prefix=arm.prefix, base_dir=arm.base_dir)
+        if arm.package is not None:
+            source = package_file(arm.package, arm.urdf)
+        imp = import_urdf(source, parent=arm.parent, origin=arm.origin, rpy=arm.rpy,
+                          prefix=arm.prefix, base_dir=arm.base_dir, lock=arm.lock.as_dict(),
+                          parameters=arm.parameters.as_dict())
     except SpecError as exc:
         raise SpecError(f"{path}: {exc}") from None
     except (OSError, ValueError) as exc:
         raise SpecError(f"{path}: cannot import the URDF: {exc}") from None
-    joints = [(f"{path} (URDF joint {d.get('name')!r})",
-               read_table(JointSpec, d, f"{path}.joints[{k}]")) for k, d in enumerate(jd)]
+    joints = [(f"{path} (URDF joint {d.get('name')!r})", read_joint(d, f"{path}.joints[{k}]"))
+              for k, d in enumerate(imp.joints)]
     bodies = [(f"{path} (URDF link {d.get('name')!r})",
-               read_table(BodySpec, d, f"{path}.bodies[{k}]")) for k, d in enumerate(bd)]
-    return joints, bodies
+               read_table(BodySpec, d, f"{path}.bodies[{k}]")) for k, d in enumerate(imp.bodies)]
+    params = [(f"{path}.parameters ({d['name']!r})", read_table(Parameter, d, f"{path}.parameters"))
+              for d in imp.parameters]
+    return joints, bodies, params, imp.frames
 
 
 def toml_loads():
@@ -181,14 +200,17 @@ def toml_loads():
 
 
 def to_plain(v):
-    """A dataclass (nested) as a JSON-safe dict in field order, None fields left out."""
+    """A dataclass (nested) as a JSON-safe dict in field order, None fields left out (and
+    empty :class:`~smic_codegen.spec_parts.Table` fields, their default)."""
+    if isinstance(v, Table):
+        return {k: to_plain(x) for k, x in v}
     if dataclasses.is_dataclass(v) and not isinstance(v, type):
         out = {}
         for f in dataclasses.fields(v):
             if f.name == "base_dir":
                 continue
             x = getattr(v, f.name)
-            if x is None:
+            if x is None or (isinstance(x, Table) and not x):
                 continue
             out[f.name] = to_plain(x)
         return out
@@ -231,6 +253,12 @@ def _toml_value(v) -> str:
     raise TypeError(f"cannot write {v!r} to TOML")  # pragma: no cover
 
 
+def _toml_key(k: str) -> str:
+    """A bare key if it is one (``A-Za-z0-9_-``), else a quoted one (URDF link names)."""
+    return k if k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k) \
+        else toml_string(k)
+
+
 def _is_table_list(v) -> bool:
     return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
 
@@ -243,10 +271,10 @@ def _emit_table(lines: list, header: str, d: dict, array: bool):
         if isinstance(v, dict) or _is_table_list(v):
             subs.append((k, v))
         else:
-            lines.append(f"{k} = {_toml_value(v)}")
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
     for k, v in subs:
         if isinstance(v, dict):
-            _emit_table(lines, f"{header}.{k}", v, False)
+            _emit_table(lines, f"{header}.{_toml_key(k)}", v, False)
         else:
             for x in v:
                 _emit_table(lines, f"{header}.{k}", x, True)

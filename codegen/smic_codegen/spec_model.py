@@ -24,7 +24,8 @@ from .expressions import evaluate, parse_expression
 from .expressions import is_number as _is_num
 from .schema import Layout, Param
 from .spec import ModelSpec
-from .spec_parts import rpy_to_matrix
+from .spec_parts import EE_ORIENTATION, rpy_to_matrix
+from .urdf import LIMIT_KEYS
 from .tree import Body, Joint, Tree
 
 
@@ -59,14 +60,17 @@ class SpecDescription(ModelDescription):
             self.velocity_coordinates = tuple(Coordinate(n, by_name[n].unit) for n in vnames)
             self._vel = {n: i for i, n in enumerate(vnames)}
         self.plant = Layout("p", [Param(p.name, (), p.default, p.unit, p.doc, p.minimum,
-                                        p.strict) for p in spec.parameters])
+                                        p.strict) for p in spec.all_parameters])
         ee = spec.end_effector
         self.ee_axes = tuple(ee.axes)
         self.task_rows = tuple(r.name for r in spec.task)
         self.task_units = tuple(r.unit for r in spec.task)
         self.angle_rows = tuple(i for i, r in enumerate(spec.task) if r.angle)
         self.force_map = tuple(self._force_row(r) for r in spec.task)
-        self.emit_coriolis_matrix = spec.emit_coriolis_matrix
+        self.emit_coriolis_matrix = spec.emits_coriolis_matrix
+        self.joint_limits = tuple(
+            {"coordinate": j.name, **{k: getattr(j.limits, k) for k in LIMIT_KEYS}}
+            for j in self._joints if j.limits is not None and j.name in self._coord)
         self.contact_surfaces = tuple(dataclasses.asdict(c) for c in spec.contact_surfaces)
 
     def _force_row(self, r) -> tuple:
@@ -125,10 +129,13 @@ class SpecDescription(ModelDescription):
         for j in self._joints:
             kind = ("R" if j.type == "revolute" else "P") + j.axis[-1].upper()
             sign = -1.0 if j.axis.startswith("-") else 1.0
-            joints.append(Joint(j.name, self._coord[j.name], kind, sign,
-                                parent=None if j.parent == "world" else j.parent,
+            m = j.mimic  # a follower moves with its leader's coordinate
+            joints.append(Joint(j.name, self._coord[j.name if m is None else m.joint], kind,
+                                sign, parent=None if j.parent == "world" else j.parent,
                                 translation=self._vec(j.origin, P),
-                                rotation=self._rotation(j)))
+                                rotation=self._rotation(j),
+                                scale=1.0 if m is None else m.multiplier,
+                                offset=0.0 if m is None else m.offset))
         bodies = [Body(b.joint, evaluate(b.mass, P), self._vec(b.com, P),
                        self._inertia(b.inertia, P)) for b in self._bodies]
         return Tree(joints, bodies, self._vec(self.spec.gravity, P))
@@ -196,8 +203,21 @@ class SpecDescription(ModelDescription):
         return ca.SX(0) if D is None else D
 
     def _ee_point(self, q, P):
-        ee = self.spec.end_effector
-        return self.tree(P).point(q, ee.joint, self._vec(ee.point, P))
+        joint, point, _ = self.spec.end_effector_frame
+        return self.tree(P).point(q, joint, self._vec(point, P))
+
+    def _ee_orientation(self, q, P):
+        """roll, pitch, yaw of the end-effector frame in the world, ``R = Rz(y) Ry(p) Rx(r)``.
+
+        Each in (-pi, pi] (atan2; pitch in [-pi/2, pi/2]); singular at pitch = +-pi/2, where
+        roll and yaw share one axis (docs/model-description.md).
+        """
+        joint, point, rotation = self.spec.end_effector_frame
+        _, R = self.tree(P).frame(q, joint, self._vec(point, P), rotation)
+        roll = ca.atan2(R[2, 1], R[2, 2])
+        pitch = ca.atan2(-R[2, 0], ca.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2))
+        yaw = ca.atan2(R[1, 0], R[0, 0])
+        return dict(zip(EE_ORIENTATION, (roll, pitch, yaw)))
 
     def end_effector(self, q, P):
         pe = self._ee_point(q, P)
@@ -211,9 +231,12 @@ class SpecDescription(ModelDescription):
     def task(self, q, P):
         env = dict(P)
         env.update({n: q[i] for n, i in self._coord.items()})
-        if any("ee." in r.expr for r in self.spec.task):
+        used = set().union(*(parse_expression(r.expr, allow_ee=True)[1] for r in self.spec.task))
+        if used & {"ee.x", "ee.y", "ee.z"}:
             pe = self._ee_point(q, P)
             env.update({"ee.x": pe[0], "ee.y": pe[1], "ee.z": pe[2]})
+        if used & {"ee." + a for a in EE_ORIENTATION}:
+            env.update({"ee." + a: v for a, v in self._ee_orientation(q, P).items()})
         return ca.vertcat(*[evaluate(r.expr, env) for r in self.spec.task])
 
     def velocity_map(self, q, P):

@@ -14,14 +14,27 @@ import math
 import os
 from dataclasses import dataclass, field
 
-from .expressions import is_expr, is_number
+from .expressions import EE_NAMES, WORLD_AXES, is_expr, is_number
 
 __all__ = ["Parameter", "JointSpec", "BodySpec", "SpringSpec", "SuspensionSpec", "FlexibleSpec",
            "DiffDriveBase", "ArmSpec", "EndEffectorSpec", "TaskRowSpec", "ContactSurfaceSpec",
-           "JOINT_TYPES", "AXES", "rpy_to_matrix"]
+           "MimicSpec", "JointLimits", "Table", "JOINT_TYPES", "AXES", "EE_ORIENTATION",
+           "rpy_to_matrix"]
 
 JOINT_TYPES = ("revolute", "prismatic")
 AXES = ("x", "y", "z", "-x", "-y", "-z")
+#: orientation components of the end-effector frame a task row may name (``ee.roll`` ...)
+EE_ORIENTATION = EE_NAMES[len(WORLD_AXES):]
+
+
+class Table(tuple):
+    """A frozen name -> value table (a tuple of ``(name, value)`` pairs): hashable like the
+    other fields, written back as a dict by ``to_dict`` (``spec_io.to_plain``)."""
+
+    __slots__ = ()
+
+    def as_dict(self) -> dict:
+        return dict(self)
 
 
 def _tup(x):
@@ -104,6 +117,12 @@ class JointSpec:
         ``"rad"`` (revolute) or ``"m"`` (prismatic); filled in from ``type``.
     doc : str
         Meaning of the coordinate.
+    mimic : MimicSpec or None
+        The joint follows another one (``q = multiplier q_leader + offset``): it has no
+        coordinate of its own.
+    limits : JointLimits or None
+        Position, velocity and effort limits (read from a URDF ``<limit>``; not enforced by the
+        generated code).
     """
 
     name: str
@@ -115,11 +134,66 @@ class JointSpec:
     rotation: tuple | None = None
     unit: str | None = None
     doc: str = ""
+    mimic: "MimicSpec | None" = None
+    limits: "JointLimits | None" = None
 
     def __post_init__(self):
         normalise(self, "origin", "rpy", "rotation")
         if self.unit is None and self.type in JOINT_TYPES:
             set_field(self, "unit", "rad" if self.type == "revolute" else "m")
+
+
+@dataclass(frozen=True)
+class MimicSpec:
+    """A joint that follows another: ``q = multiplier * q_leader + offset`` (URDF ``<mimic>``).
+
+    The follower is no coordinate: its position, rate and acceleration are the leader's times
+    ``multiplier`` (the holonomic case of a velocity map ``q' = S v`` with constant ``S``), so
+    the leader's generalized force collects ``multiplier`` times the follower's.
+
+    Parameters
+    ----------
+    joint : str
+        The leader: a joint that is a coordinate (not a follower, not flexible).
+    multiplier : float
+        [1], or [m/rad], [rad/m] between joints of different types.
+    offset : float
+        [m or rad] (the follower's unit).
+    """
+
+    joint: str
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+    def __post_init__(self):
+        for n in ("multiplier", "offset"):
+            if is_number(getattr(self, n)):
+                set_field(self, n, float(getattr(self, n)))
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Limits of a joint coordinate (None: none given).
+
+    Parameters
+    ----------
+    lower, upper : float or None
+        Position range [m or rad].
+    velocity : float or None
+        Largest speed [m/s or rad/s].
+    effort : float or None
+        Largest actuator force or torque [N or N m].
+    """
+
+    lower: float | None = None
+    upper: float | None = None
+    velocity: float | None = None
+    effort: float | None = None
+
+    def __post_init__(self):
+        for n in ("lower", "upper", "velocity", "effort"):
+            if is_number(getattr(self, n)):
+                set_field(self, n, float(getattr(self, n)))
 
 
 @dataclass(frozen=True)
@@ -305,7 +379,8 @@ class ArmSpec:
     parent : str
         The joint frame the arm's root link is fixed to (or ``"world"``).
     urdf : str or None
-        Path of the URDF file, relative to the TOML file's directory (``base_dir``).
+        Path of the URDF file, relative to the TOML file's directory (``base_dir``), or, with
+        ``package``, the end of a file path of that installed distribution.
     urdf_text : str or None
         The URDF XML itself (exclusive with ``urdf``).
     origin : tuple of 3 expressions
@@ -314,6 +389,16 @@ class ArmSpec:
         Root link orientation (URDF convention) [rad].
     prefix : str
         Prepended to the URDF joint and link names.
+    package : str or None
+        An installed Python distribution that ships the URDF (e.g. ``"example-robot-data"``):
+        ``urdf`` is looked up among its files (``urdf.package_file``), so a description runs on
+        any machine with the package installed.
+    lock : Table
+        URDF joint name -> value [m or rad]: joints fixed at that value (given as a list of
+        names, the value is 0).
+    parameters : Table
+        URDF link name -> tuple of ``"mass"``, ``"com"``, ``"inertia"``: those inertial values
+        become model parameters (``urdf.import_urdf``).
     base_dir : str or None
         Directory ``urdf`` is resolved against (not part of the description's content).
     """
@@ -324,10 +409,24 @@ class ArmSpec:
     origin: tuple = (0, 0, 0)
     rpy: tuple = (0, 0, 0)
     prefix: str = ""
+    package: str | None = None
+    lock: Table = Table()
+    parameters: Table = Table()
     base_dir: str | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         normalise(self, "origin", "rpy")
+        # a list of names locks at 0; a table gives the values (bad shapes are left for the
+        # validator, which names the field)
+        if isinstance(self.lock, (list, tuple)) and not isinstance(self.lock, Table) and all(
+                isinstance(n, str) for n in self.lock):
+            set_field(self, "lock", Table((n, 0.0) for n in self.lock))
+        elif isinstance(self.lock, dict):
+            set_field(self, "lock", Table((k, float(v) if is_number(v) else 0.0 if v is None else v)
+                                          for k, v in self.lock.items()))
+        if isinstance(self.parameters, dict):
+            set_field(self, "parameters", Table(
+                (k, tuple(v) if isinstance(v, list) else v) for k, v in self.parameters.items()))
         if isinstance(self.urdf, os.PathLike):
             set_field(self, "urdf", os.fspath(self.urdf))
         if isinstance(self.base_dir, os.PathLike):
@@ -336,14 +435,34 @@ class ArmSpec:
 
 @dataclass(frozen=True)
 class EndEffectorSpec:
-    """The contact point: a point fixed to a joint frame, and the world axes used."""
+    """The end effector: a frame fixed to a joint frame or a URDF link, its contact point and
+    the world axes used.
 
-    joint: str
+    Parameters
+    ----------
+    joint : str or None
+        The joint frame the end effector is fixed to (exclusive with ``link``).
+    point : tuple of 3 expressions
+        The contact point in the ``joint`` (or ``link``) frame [m].
+    axes : tuple of str
+        World axes of the end-effector position (contact, force map, ``ee.*`` channels).
+    link : str or None
+        A link of an imported arm (prefixed name) or a joint name of the description: the end
+        effector is that link's frame.
+    rotation : 3x3 nested tuple of float or None
+        Orientation of the end-effector frame in the ``joint`` frame (what ``ee.roll``,
+        ``ee.pitch``, ``ee.yaw`` measure); None: the joint frame's.  Filled in when a ``link``
+        is resolved (``ModelSpec.flattened``).
+    """
+
+    joint: str | None = None
     point: tuple = (0, 0, 0)
     axes: tuple = ("x", "y", "z")
+    link: str | None = None
+    rotation: tuple | None = None
 
     def __post_init__(self):
-        normalise(self, "point", "axes")
+        normalise(self, "point", "axes", "rotation")
 
 
 @dataclass(frozen=True)
@@ -359,7 +478,8 @@ class TaskRowSpec:
     unit : str
         Filled in: ``"rad"`` for angle rows, else ``"m"``.
     angle : bool
-        The row is an angle: its error is wrapped to (-pi, pi].
+        The row is an angle: its error is wrapped to (-pi, pi].  Default: true for a bare
+        orientation component (``expr = "ee.roll" | "ee.pitch" | "ee.yaw"``), else false.
     force : tuple of float or None
         Row of the force map (world force -> task force), length = number of end-effector axes;
         None: unit row for ``expr = "ee.<axis>"``, zero otherwise.
@@ -368,11 +488,15 @@ class TaskRowSpec:
     name: str
     expr: str
     unit: str | None = None
-    angle: bool = False
+    angle: bool | None = None
     force: tuple | None = None
 
     def __post_init__(self):
         normalise(self, "force")
+        if self.angle is None:
+            bare = isinstance(self.expr, str) and self.expr.strip() in tuple(
+                "ee." + a for a in EE_ORIENTATION)
+            set_field(self, "angle", bare)
         if self.unit is None and isinstance(self.angle, bool):
             set_field(self, "unit", "rad" if self.angle else "m")
 

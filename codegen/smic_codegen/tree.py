@@ -60,6 +60,11 @@ class Joint:
         Origin of the joint frame in the parent frame (before the joint motion).
     rotation : SX (3, 3) or None
         Fixed rotation of the joint frame in the parent frame (before the joint motion).
+    scale, offset : float
+        A mimic joint: its position is ``scale * q[coord] + offset``, its rate and acceleration
+        ``scale`` times its leader's, and it adds ``scale`` times its generalized force to the
+        leader's (``M = S^T M_tree S`` for the constant map ``S``).  1 and 0 for a joint that is
+        its own coordinate.
     """
 
     name: str
@@ -69,6 +74,24 @@ class Joint:
     parent: str | None = None
     translation: object = (0.0, 0.0, 0.0)
     rotation: object = None
+    scale: float = 1.0
+    offset: float = 0.0
+
+    @property
+    def follows(self) -> bool:
+        """A mimic joint (its coordinate is another joint's)."""
+        return self.scale != 1.0 or self.offset != 0.0
+
+    def position(self, q):
+        """The joint's own position from the coordinates q."""
+        qi = q[self.coord]
+        if self.scale != 1.0:
+            qi = self.scale * qi
+        return qi + self.offset if self.offset != 0.0 else qi
+
+    def rate(self, qd):
+        """The joint's own rate (or acceleration) from the coordinate rates."""
+        return qd[self.coord] if self.scale == 1.0 else self.scale * qd[self.coord]
 
 
 @dataclass
@@ -102,6 +125,9 @@ class Tree:
         for j in self.joints:
             if j.parent is not None and self.index[j.parent] >= self.index[j.name]:
                 raise ValueError(f"joint {j.name}: parent {j.parent} must come first")
+        coords = [j.coord for j in self.joints]
+        # a coordinate moved by several joints (mimic): M and tau entries are sums, not one value
+        self._shared = len(set(coords)) != len(coords) or any(j.follows for j in self.joints)
         self.children = {j.name: [] for j in self.joints}
         for j in self.joints:
             if j.parent is not None:
@@ -123,7 +149,7 @@ class Tree:
             r = ca.mtimes(Rp, _v(j.translation))
             a_loc = j.sign * _v(_AXES[j.kind[1]])
             a = ca.mtimes(R0, a_loc)  # the joint axis does not move with its own coordinate
-            qi = q[j.coord]
+            qi = j.position(q)
             if j.kind[0] == "R":
                 R[j.name] = ca.mtimes(R0, rot(j.kind[1], qi, j.sign))
             else:
@@ -138,6 +164,13 @@ class Tree:
         """World position of a point given in a joint frame."""
         R, p, _, _ = self.kinematics(q)
         return p[joint] + ca.mtimes(R[joint], _v(local))
+
+    def frame(self, q, joint: str, local, rotation=None):
+        """World position of a point in a joint frame and the world rotation of a frame fixed
+        there (``rotation``: its orientation in the joint frame, None for the joint frame's)."""
+        R, p, _, _ = self.kinematics(q)
+        Rw = R[joint] if rotation is None else ca.mtimes(R[joint], _m(rotation))
+        return p[joint] + ca.mtimes(R[joint], _v(local)), Rw
 
     def _local_bodies(self, R):
         """Per body: joint, mass, COM relative to the joint origin (world axes), world inertia."""
@@ -162,7 +195,7 @@ class Tree:
             e = _v(_AXES[j.kind[1]])
             s = j.sign * e
             Rf = None if j.rotation is None else _m(j.rotation)
-            qi = q[j.coord]
+            qi = j.position(q)
             if j.kind[0] == "R":
                 Rrel = rot(j.kind[1], qi, j.sign)
                 if Rf is not None:
@@ -218,8 +251,14 @@ class Tree:
                 jj = self.joints[self.index[j]]
                 E, r, sj, revj = L[j]
                 val = ca.dot(sj, n) if revj else ca.dot(sj, f)
-                M[jj.coord, ji.coord] = val
-                M[ji.coord, jj.coord] = val
+                if self._shared:  # M = S^T M_tree S: each tree entry adds s_a s_b into (a, b)
+                    w = val * (ji.scale * jj.scale)
+                    M[jj.coord, ji.coord] = M[jj.coord, ji.coord] + w
+                    if ji.name != jj.name:
+                        M[ji.coord, jj.coord] = M[ji.coord, jj.coord] + w
+                else:
+                    M[jj.coord, ji.coord] = val
+                    M[ji.coord, jj.coord] = val
                 f = ca.mtimes(E.T, f)  # to the parent frame, moment about the parent origin
                 n = ca.mtimes(E.T, n) + ca.cross(r, f)
                 j = jj.parent
@@ -240,7 +279,7 @@ class Tree:
                 wp, dwp, ap = w[j.parent], dw[j.parent], acc[j.parent]
             wpi = ca.mtimes(E, wp)  # parent's angular velocity in this frame
             base = ca.mtimes(E, ap + ca.cross(dwp, r) + ca.cross(wp, ca.cross(wp, r)))
-            qdi, qddi = qd[j.coord], qdd[j.coord]
+            qdi, qddi = j.rate(qd), j.rate(qdd)
             if rev:
                 w[j.name] = wpi + s * qdi
                 dw[j.name] = ca.mtimes(E, dwp) + s * qddi + ca.cross(wpi, s * qdi)
@@ -269,7 +308,11 @@ class Tree:
         tau = ca.SX.zeros(nq)
         for j in self.joints:
             _, _, s, rev = L[j.name]
-            tau[j.coord] = ca.dot(s, N[j.name]) if rev else ca.dot(s, F[j.name])
+            t = ca.dot(s, N[j.name]) if rev else ca.dot(s, F[j.name])
+            if self._shared:  # S^T tau_tree
+                tau[j.coord] = tau[j.coord] + (t if j.scale == 1.0 else j.scale * t)
+            else:
+                tau[j.coord] = t
         return tau
 
     def gravity_potential(self, q) -> ca.SX:
@@ -289,7 +332,7 @@ class Tree:
                 wp, vp = ca.SX.zeros(3), ca.SX.zeros(3)
             else:
                 wp, vp = w[j.parent], v[j.parent]
-            a, qdi = axis[j.name], qd[j.coord]
+            a, qdi = axis[j.name], j.rate(qd)
             r = rel[j.name]
             w[j.name] = wp + (a * qdi if j.kind[0] == "R" else 0)
             v[j.name] = vp + ca.cross(wp, r) + (a * qdi if j.kind[0] == "P" else 0)

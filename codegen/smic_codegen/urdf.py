@@ -50,9 +50,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SpecError
+from .errors import SpecError, suggest
 
-__all__ = ["UrdfError", "link_frames", "load_urdf", "rpy_matrix"]
+__all__ = ["UrdfError", "UrdfImport", "import_urdf", "link_frames", "load_urdf", "rpy_matrix",
+           "LIMIT_KEYS", "PARAMETER_FIELDS", "package_file"]
 
 
 class UrdfError(SpecError):
@@ -106,6 +107,11 @@ class _Joint:
     xyz: np.ndarray
     R: np.ndarray
     axis: np.ndarray  # unit vector in the child (= joint) frame
+    #: ``<limit>``: lower, upper [m or rad], velocity [m/s or rad/s], effort [N or N m] (absent
+    #: attributes left out; position limits of a continuous joint are ignored, as in the spec)
+    limits: dict = field(default_factory=dict)
+    #: ``<mimic>``: (leader joint, multiplier, offset), q = multiplier * q_leader + offset
+    mimic: tuple | None = None
 
 
 def _where(elem_desc: str, tag: str, attr: str) -> str:
@@ -192,9 +198,6 @@ def _parse_joint(el, links) -> _Joint:
             f"(allowed types: {', '.join(_SUPPORTED)})")
     if jtype not in _SUPPORTED:
         raise UrdfError(f"URDF {desc} type={jtype!r}: allowed types are {', '.join(_SUPPORTED)}")
-    if el.find("mimic") is not None:
-        raise UrdfError(f"URDF {desc} <mimic>: mimic joints are not supported (every smic joint "
-                        "is an independent coordinate)")
     ends = {}
     for tag in ("parent", "child"):
         e = el.find(tag)
@@ -208,6 +211,11 @@ def _parse_joint(el, links) -> _Joint:
         raise UrdfError(f'URDF {desc}: parent and child are the same link "{ends["parent"]}"')
     xyz, R = _origin(el, desc)
     axis = np.array([1.0, 0.0, 0.0])  # URDF default
+    limits = _parse_limit(el, desc, continuous=jtype == "continuous")
+    mimic = _parse_mimic(el, desc)
+    if mimic is not None and jtype == "fixed":
+        raise UrdfError(f"URDF {desc} <mimic>: a fixed joint has no coordinate to follow "
+                        f'joint "{mimic[0]}"')
     if jtype == "continuous":
         jtype = "revolute"
     if jtype != "fixed":
@@ -219,7 +227,76 @@ def _parse_joint(el, links) -> _Joint:
                 raise UrdfError(f"{_where(desc, 'axis', 'xyz')}: got {a_el.get('xyz')!r}, a "
                                 "zero axis; give a non-zero direction")
             axis = axis / n
-    return _Joint(name, jtype, ends["parent"], ends["child"], xyz, R, axis)
+    return _Joint(name, jtype, ends["parent"], ends["child"], xyz, R, axis,
+                  limits if jtype != "fixed" else {}, mimic)
+
+
+#: the attributes of ``<limit>`` smic reads, in the order of the description's ``limits`` table
+LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
+
+
+def _parse_limit(el, desc: str, *, continuous: bool) -> dict:
+    """``<limit lower upper velocity effort>`` as a dict of the attributes present.
+
+    A continuous joint has no position limits (the URDF spec ignores ``lower``/``upper`` there).
+    """
+    lim = el.find("limit")
+    if lim is None:
+        return {}
+    out = {}
+    for key in LIMIT_KEYS:
+        text = lim.get(key)
+        if text is None or (continuous and key in ("lower", "upper")):
+            continue
+        out[key] = float(_numbers(text, 1, _where(desc, "limit", key))[0])
+    for key in ("velocity", "effort"):
+        if key in out and out[key] < 0:
+            raise UrdfError(f"{_where(desc, 'limit', key)}: got {out[key]!r}; must be >= 0")
+    if "lower" in out and "upper" in out and out["lower"] > out["upper"]:
+        raise UrdfError(f"URDF {desc} <limit lower=... upper=...>: lower = {out['lower']!r} > "
+                        f"upper = {out['upper']!r}")
+    return out
+
+
+def _parse_mimic(el, desc: str):
+    """``<mimic joint multiplier offset>`` as ``(leader, multiplier, offset)`` or None."""
+    m = el.find("mimic")
+    if m is None:
+        return None
+    leader = m.get("joint")
+    if not leader:
+        raise UrdfError(f"URDF {desc} <mimic joint=...>: missing (the joint it follows)")
+    a = float(_numbers(m.get("multiplier", "1"), 1, _where(desc, "mimic", "multiplier"))[0])
+    b = float(_numbers(m.get("offset", "0"), 1, _where(desc, "mimic", "offset"))[0])
+    return leader, a, b
+
+
+def package_file(package: str, path: str) -> str:
+    """The absolute path of file ``path`` of the installed Python distribution ``package``.
+
+    ``path`` is matched against the end of the distribution's recorded file paths (so
+    ``"robots/ur_description/urdf/ur5_robot.urdf"`` finds it under whatever prefix the wheel
+    installs to, e.g. ``cmeel.prefix/share/example-robot-data/``); it must match one file.
+
+    Raises
+    ------
+    UrdfError
+        The distribution is not installed, or ``path`` matches no file or several.
+    """
+    from importlib import metadata
+
+    try:
+        dist = metadata.distribution(package)
+    except metadata.PackageNotFoundError:
+        raise UrdfError(f"arms.package: {package!r} is not an installed Python distribution "
+                        f"(pip install {package})") from None
+    want = "/" + path.replace(os.sep, "/").lstrip("/")
+    hits = [f for f in (dist.files or ()) if ("/" + str(f).replace(os.sep, "/")).endswith(want)]
+    if len(hits) != 1:
+        found = "no file" if not hits else f"{len(hits)} files ({', '.join(map(str, hits[:4]))})"
+        raise UrdfError(f"arms.urdf: {path!r} matches {found} of the distribution {package!r} "
+                        f"{dist.version}; give a path that ends one file's path")
+    return str(dist.locate_file(hits[0]))
 
 
 def _read(source, base_dir):
@@ -248,8 +325,12 @@ def _read(source, base_dir):
     return root
 
 
-def _parse(source, base_dir):
-    """Links (by name, document order), joints (document order) and the root link."""
+def _parse(source, base_dir, lock=None):
+    """Links (by name, document order), joints (document order) and the root link.
+
+    ``lock`` (URDF joint name -> value or None for 0) turns those joints into fixed ones at the
+    value; the mimic joints are resolved to their (unlocked) leaders (:func:`_resolve`).
+    """
     root = _read(source, base_dir)
     links = {}
     for el in root.findall("link"):
@@ -277,7 +358,93 @@ def _parse(source, base_dir):
                         "be one tree with one root link")
     if not roots:
         raise UrdfError("URDF <robot>: no root link (every link is a child: a kinematic loop)")
+    _resolve(joints, dict(lock or {}))
     return links, joints, roots[0]
+
+
+def _axis_rotation(a: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` about the unit vector ``a`` (Rodrigues)."""
+    ax = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * ax + (1.0 - math.cos(angle)) * ax @ ax
+
+
+def _lock_joint(j: _Joint, value: float) -> None:
+    """Make ``j`` a fixed joint at coordinate ``value``: its motion goes into the origin."""
+    if j.type == "revolute":
+        j.R = j.R @ _axis_rotation(j.axis, value)
+    else:
+        j.xyz = j.xyz + j.R @ j.axis * value
+    j.type, j.mimic, j.limits = "fixed", None, {}
+
+
+def _resolve(joints: list, lock: dict) -> None:
+    """Apply ``lock`` and resolve every ``<mimic>`` to an unlocked, non-mimic leader (in place).
+
+    A chain (a follower of a follower) composes to ``a2 a1 q + a2 b1 + b2``; a follower whose
+    leader is locked is locked at ``a v + b``.  A follower may be listed in ``lock`` only with
+    its leader (and then at that value).
+    """
+    by_name = {j.name: j for j in joints}
+    moving = [j.name for j in joints if j.type != "fixed"]
+    for name, value in lock.items():
+        if name not in by_name:
+            raise UrdfError(f"arms.lock: {name!r} is not a joint of the URDF{suggest(name, moving)}"
+                            f"; moving joints: {', '.join(moving)}")
+        j = by_name[name]
+        if j.type == "fixed":
+            raise UrdfError(f"arms.lock: URDF joint {name!r} is fixed already (lock a moving "
+                            f"joint: {', '.join(moving)})")
+        if value is not None and not (isinstance(value, (int, float)) and not isinstance(
+                value, bool) and math.isfinite(value)):
+            raise UrdfError(f"arms.lock.{name}: got {value!r}; expected a finite number [m or "
+                            "rad] (or no value: 0)")
+    # mimic chains to their first leader
+    for j in joints:
+        if j.mimic is None:
+            continue
+        leader, a, b = j.mimic
+        seen = [j.name]
+        while True:
+            if leader not in by_name:
+                raise UrdfError(f'URDF joint "{j.name}" <mimic joint="{leader}">: no joint of '
+                                f"that name{suggest(leader, moving)}")
+            lj = by_name[leader]
+            if lj.type == "fixed":
+                raise UrdfError(f'URDF joint "{j.name}" <mimic joint="{leader}">: that joint '
+                                "is fixed; a mimic joint follows a moving joint")
+            if lj.mimic is None:
+                break
+            if leader in seen:
+                raise UrdfError(f'URDF joint "{j.name}" <mimic>: the mimic joints form a cycle '
+                                f"({' -> '.join(seen + [leader])})")
+            seen.append(leader)
+            leader, a2, b2 = lj.mimic[0], lj.mimic[1], lj.mimic[2]
+            a, b = a * a2, a * b2 + b
+        j.mimic = (leader, a, b)
+    values = {n: (0.0 if v is None else float(v)) for n, v in lock.items()}
+    for j in joints:
+        if j.mimic is None:
+            continue
+        leader, a, b = j.mimic
+        if j.name in values and leader not in values:
+            raise UrdfError(f"arms.lock: {j.name!r} follows {leader!r} (<mimic>); lock "
+                            f"{leader!r} and the follower follows")
+        if leader in values:
+            follow = a * values[leader] + b
+            if j.name in values and lock[j.name] is not None and \
+                    abs(values[j.name] - follow) > 1e-12 * max(1.0, abs(follow)):
+                raise UrdfError(f"arms.lock.{j.name}: got {values[j.name]!r}, but the joint "
+                                f"follows {leader!r} (<mimic>) at {follow!r}; give no value")
+            values[j.name] = follow
+    for name, v in values.items():
+        j = by_name[name]
+        lo, hi = j.limits.get("lower"), j.limits.get("upper")
+        tol = 1e-12 * max(1.0, abs(v))
+        if (lo is not None and v < lo - tol) or (hi is not None and v > hi + tol):
+            raise UrdfError(f"arms.lock.{name}: {v!r} is outside the URDF joint range "
+                            f"[{lo}, {hi}]; give a value inside it")
+    for name, v in values.items():
+        _lock_joint(by_name[name], v)
 
 
 # --- frames ----------------------------------------------------------------------------------
@@ -399,15 +566,197 @@ def _is_identity(R) -> bool:
     return bool(np.array_equal(R, np.eye(3)))
 
 
-def _prepare(source, parent, origin, rpy, prefix, base_dir):
+def _prepare(source, parent, origin, rpy, prefix, base_dir, lock=None):
     origin, rpy = _check_mount(parent, origin, rpy, prefix)
-    links, joints, root = _parse(source, base_dir)
+    links, joints, root = _parse(source, base_dir, lock)
     moving, frames = _walk(links, joints, root, parent, rpy_matrix(rpy))
     return origin, links, moving, frames
 
 
+#: inertial values of a link that ``parameters`` can make model parameters
+PARAMETER_FIELDS = ("mass", "com", "inertia")
+_COM = ("x", "y", "z")
+#: inertia parameters (about the COM, link frame) and their (row, column) entries
+_INERTIA = (("ixx", 0, 0), ("iyy", 1, 1), ("izz", 2, 2), ("ixy", 0, 1), ("ixz", 0, 2),
+            ("iyz", 1, 2))
+
+
+def _term(c: float, name: str) -> str:
+    return name if c == 1.0 else f"-{name}" if c == -1.0 else f"{c!r}*{name}"
+
+
+def _affine(const: float, terms) -> object:
+    """``const + sum c_k name_k`` as a number (no terms) or an expression string."""
+    parts = [_term(c, n) for c, n in terms if c != 0.0]
+    if not parts:
+        return float(const)
+    text = " + ".join(parts).replace("+ -", "- ")
+    return text if const == 0.0 else f"{const!r} + {text}"
+
+
+def _add(o, v):
+    """Mount origin component ``o`` (number or expression) plus ``v`` (number or expression)."""
+    if not isinstance(v, str):
+        return _offset(o, float(v))
+    if isinstance(o, str):
+        return f"({o.strip()}) + ({v})"
+    return v if float(o) == 0.0 else f"{float(o)!r} + ({v})"
+
+
+def _check_parameters(parameters, links, prefix) -> dict:
+    """``{link: fields}`` checked against the URDF's links and :data:`PARAMETER_FIELDS`."""
+    if parameters is None:
+        return {}
+    if not isinstance(parameters, dict):
+        raise UrdfError(f"arms.parameters: got {parameters!r}; expected a table "
+                        f'{{"<link>" = ["mass", "com", "inertia"]}}')
+    out = {}
+    for link, fields in parameters.items():
+        if link not in links:
+            raise UrdfError(f"arms.parameters: {link!r} is not a link of the URDF"
+                            f"{suggest(link, list(links))}; links: {', '.join(links)}")
+        if isinstance(fields, str) or not isinstance(fields, (list, tuple)) or not fields:
+            raise UrdfError(f"arms.parameters.{link}: got {fields!r}; expected a non-empty list "
+                            f"of {', '.join(PARAMETER_FIELDS)}")
+        for f in fields:
+            if f not in PARAMETER_FIELDS:
+                raise UrdfError(f"arms.parameters.{link}: {f!r}{suggest(f, PARAMETER_FIELDS)} "
+                                f"is not one of {', '.join(PARAMETER_FIELDS)}")
+        if len(set(fields)) != len(fields):
+            raise UrdfError(f"arms.parameters.{link}: got {list(fields)!r}; a field is listed "
+                            "twice")
+        out[link] = tuple(fields)
+    return out
+
+
+@dataclass
+class UrdfImport:
+    """What :func:`import_urdf` makes of a URDF: plain dicts of the description format.
+
+    Attributes
+    ----------
+    joints : list of dict
+        ``[[joints]]`` tables (see :func:`load_urdf`), with ``mimic`` for a follower and
+        ``limits`` for a joint with a URDF ``<limit>``.
+    bodies : list of dict
+        ``[[bodies]]`` tables.
+    parameters : list of dict
+        ``[[parameters]]`` tables of the link values made parameters (``arms.parameters``).
+    frames : dict
+        ``{prefix + link: {"joint", "origin", "rotation"}}`` (see :func:`link_frames`).
+    """
+
+    joints: list
+    bodies: list
+    parameters: list
+    frames: dict
+
+
+def import_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
+                base_dir=None, lock=None, parameters=None) -> UrdfImport:
+    """Import a URDF arm: joints, bodies, the link parameters and the link frames.
+
+    Parameters
+    ----------
+    source, parent, origin, rpy, prefix, base_dir
+        As for :func:`load_urdf`.
+    lock : dict, optional
+        URDF joint name -> value [m or rad] (None: 0): the joint becomes a fixed joint at that
+        value (checked against its URDF range).  A mimic follower of a locked joint is locked
+        with it.
+    parameters : dict, optional
+        URDF link name -> subset of ``("mass", "com", "inertia")``: those inertial values of the
+        link become model parameters named ``<prefix><link>_mass`` [kg],
+        ``<prefix><link>_com_x|y|z`` [m] (the COM in the URDF link frame) and
+        ``<prefix><link>_ixx|iyy|izz|ixy|ixz|iyz`` [kg m^2] (about the COM, URDF link frame
+        axes), with the URDF values as defaults; a link without ``<inertial>`` (a payload on a
+        tool frame) defaults to zero.
+
+    Returns
+    -------
+    UrdfImport
+
+    Raises
+    ------
+    UrdfError
+        As :func:`load_urdf`; also for a bad ``lock`` (unknown or fixed joint, a value outside
+        the URDF range, a follower locked without its leader) or ``parameters`` entry.
+    """
+    origin, links, moving, frames = _prepare(source, parent, origin, rpy, prefix, base_dir, lock)
+    param_fields = _check_parameters(parameters, links, prefix)
+    joints = []
+    for (j, axis, p, R, jparent, root_level) in moving:
+        d = {"name": prefix + j.name, "type": j.type, "axis": axis,
+             "parent": jparent if root_level else prefix + jparent,
+             "origin": _vec(p, origin, root_level)}
+        if not _is_identity(R):
+            d["rotation"] = R.tolist()
+        if j.mimic is not None:
+            d["mimic"] = {"joint": prefix + j.mimic[0], "multiplier": j.mimic[1],
+                          "offset": j.mimic[2]}
+        if j.limits:
+            d["limits"] = dict(j.limits)
+        joints.append(d)
+    bodies, params = [], []
+    for name, link in links.items():
+        f = frames[name]
+        fields = param_fields.get(name, ())
+        if link.mass == 0.0 and not np.any(link.inertia) and not fields:
+            continue
+        if f.root_level and parent == "world":
+            if fields:
+                raise UrdfError(f"arms.parameters.{name}: the link is fixed to the world "
+                                "(parent = \"world\"); its inertia has no effect on the dynamics")
+            continue  # fixed to the world: no contribution to the dynamics
+        stem = f"{prefix}{name}_"
+        mass = float(link.mass)
+        if "mass" in fields:
+            params.append({"name": stem + "mass", "default": mass, "unit": "kg",
+                           "doc": f"mass of URDF link {name!r}", "minimum": 0.0})
+            mass = stem + "mass"
+        com_local = f.p + f.R @ link.com
+        if "com" in fields:
+            for k, ax in enumerate(_COM):
+                params.append({"name": f"{stem}com_{ax}", "default": float(link.com[k]),
+                               "unit": "m", "doc": f"COM {ax} of URDF link {name!r} in its "
+                                                  "frame"})
+            com = [_affine(float(f.p[a]), [(float(f.R[a, k]), f"{stem}com_{_COM[k]}")
+                                           for k in range(3)]) for a in range(3)]
+        else:
+            com = [float(v) for v in com_local]
+        com = [_add(o, c) for o, c in zip(origin, com)] if f.root_level else com
+        I_joint = _symmetric(f.R @ link.inertia @ f.R.T)
+        if "inertia" in fields:
+            for key, a, b in _INERTIA:
+                params.append({"name": stem + key, "default": float(link.inertia[a, b]),
+                               "unit": "kg*m^2", "doc": f"inertia {key} about the COM of URDF "
+                                                        f"link {name!r}, link axes"})
+            # I' = R I R^T: entry (a, b) = sum_kl R_ak R_bl I_kl, I_kl a parameter
+            I_joint = [[_affine(0.0, _inertia_terms(f.R, a, b, stem)) for b in range(3)]
+                       for a in range(3)]
+        bodies.append({"joint": f.joint if f.root_level else prefix + f.joint,
+                       "mass": mass, "com": com, "inertia": I_joint, "name": prefix + name})
+    out_frames = {}
+    for name in links:
+        f = frames[name]
+        out_frames[prefix + name] = {"joint": f.joint if f.root_level else prefix + f.joint,
+                                     "origin": _vec(f.p, origin, f.root_level),
+                                     "rotation": f.R.tolist()}
+    return UrdfImport(joints, bodies, params, out_frames)
+
+
+def _inertia_terms(R, a: int, b: int, stem: str) -> list:
+    """Coefficients of the six inertia parameters in entry (a, b) of ``R I R^T``."""
+    terms = []
+    for key, k, l in _INERTIA:
+        c = R[a, k] * R[b, l] + (R[a, l] * R[b, k] if k != l else 0.0)
+        # snap round-off of a rotation's zeros, so an axis-aligned link gives short expressions
+        terms.append((0.0 if abs(c) < 1e-15 else float(c), stem + key))
+    return terms
+
+
 def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
-              base_dir=None):
+              base_dir=None, lock=None):
     """Import a URDF arm as smic joint and body dicts, mounted on a frame of the description.
 
     Parameters
@@ -426,6 +775,8 @@ def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), pr
         Prepended to every URDF joint name (the coordinate names) and link name (body names).
     base_dir : str or os.PathLike, optional
         Directory a relative ``source`` path is resolved against (the TOML file's directory).
+    lock : dict, optional
+        Joints to fix, as for :func:`import_urdf`.
 
     Returns
     -------
@@ -433,7 +784,9 @@ def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), pr
         One per revolute/continuous/prismatic URDF joint, parents first (depth-first in
         document order): ``name``, ``type`` (``"revolute"`` | ``"prismatic"``), ``axis``
         (``"x"`` ... ``"-z"``), ``parent``, ``origin`` (3, [m]) and, when it is not the
-        identity, ``rotation`` (3x3 nested list): the smic joint frame in its parent frame.
+        identity, ``rotation`` (3x3 nested list): the smic joint frame in its parent frame;
+        ``mimic`` (``{"joint", "multiplier", "offset"}``) for a ``<mimic>`` follower, ``limits``
+        (``lower``, ``upper``, ``velocity``, ``effort``, those the URDF gives) for a ``<limit>``.
     bodies : list of dict
         One per link with mass or inertia: ``joint``, ``mass`` [kg], ``com`` (3, [m], joint
         frame), ``inertia`` (3x3 [kg m^2] about the COM, joint frame), ``name``.  Links behind
@@ -447,40 +800,21 @@ def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), pr
         (a ``ValueError``) for a URDF outside the supported subset or bad mount arguments; the
         message names the URDF element and attribute (or the ``arms.`` field) and the value.
     """
-    origin, links, moving, frames = _prepare(source, parent, origin, rpy, prefix, base_dir)
-    joints = []
-    for (j, axis, p, R, jparent, root_level) in moving:
-        d = {"name": prefix + j.name, "type": j.type, "axis": axis,
-             "parent": jparent if root_level else prefix + jparent,
-             "origin": _vec(p, origin, root_level)}
-        if not _is_identity(R):
-            d["rotation"] = R.tolist()
-        joints.append(d)
-    bodies = []
-    for name, link in links.items():
-        f = frames[name]
-        if link.mass == 0.0 and not np.any(link.inertia):
-            continue
-        if f.root_level and parent == "world":
-            continue  # fixed to the world: no contribution to the dynamics
-        bodies.append({"joint": f.joint if f.root_level else prefix + f.joint,
-                       "mass": float(link.mass),
-                       "com": _vec(f.p + f.R @ link.com, origin, f.root_level),
-                       "inertia": _symmetric(f.R @ link.inertia @ f.R.T),
-                       "name": prefix + name})
-    return joints, bodies
+    imp = import_urdf(source, parent=parent, origin=origin, rpy=rpy, prefix=prefix,
+                      base_dir=base_dir, lock=lock)
+    return imp.joints, imp.bodies
 
 
 def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
-                base_dir=None):
+                base_dir=None, lock=None):
     """Where every URDF link frame sits in the smic joint frames of :func:`load_urdf`.
 
-    Use it to place an end effector on a URDF link: a point ``x`` given in link ``L``'s URDF
-    frame is ``origin + rotation @ x`` in the smic frame ``joint``.
+    A point ``x`` given in link ``L``'s URDF frame is ``origin + rotation @ x`` in the smic
+    frame ``joint`` (what ``[end_effector] link = ...`` does for you).
 
     Parameters
     ----------
-    source, parent, origin, rpy, prefix, base_dir
+    source, parent, origin, rpy, prefix, base_dir, lock
         As for :func:`load_urdf` (the same mount gives the same frames).
 
     Returns
@@ -489,11 +823,5 @@ def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
         ``{prefix + link name: {"joint": str, "origin": [3] (m; expressions for links on the
         mount frame if the mount origin has them), "rotation": 3x3 nested list}}``.
     """
-    origin, links, _, frames = _prepare(source, parent, origin, rpy, prefix, base_dir)
-    out = {}
-    for name in links:
-        f = frames[name]
-        out[prefix + name] = {"joint": f.joint if f.root_level else prefix + f.joint,
-                              "origin": _vec(f.p, origin, f.root_level),
-                              "rotation": f.R.tolist()}
-    return out
+    return import_urdf(source, parent=parent, origin=origin, rpy=rpy, prefix=prefix,
+                       base_dir=base_dir, lock=lock).frames

@@ -15,11 +15,13 @@ import math
 import re
 
 from .errors import SpecError, fail, suggest
-from .expressions import FUNCTIONS, WORLD_AXES, is_number, numeric_value, parse_expression
+from .expressions import (EE_NAMES, FUNCTIONS, WORLD_AXES, is_number, numeric_value,
+                          parse_expression)
 from .spec_io import read_arm
 from .spec_parts import (AXES, JOINT_TYPES, ArmSpec, BodySpec, ContactSurfaceSpec, DiffDriveBase,
-                         EndEffectorSpec, FlexibleSpec, JointSpec, Parameter, SpringSpec,
-                         SuspensionSpec, TaskRowSpec, set_field)
+                         EndEffectorSpec, FlexibleSpec, JointLimits, JointSpec, MimicSpec,
+                         Parameter, SpringSpec, SuspensionSpec, Table, TaskRowSpec, set_field)
+from .urdf import LIMIT_KEYS
 
 __all__ = ["validate_spec", "RESERVED"]
 
@@ -41,6 +43,28 @@ def validate_spec(spec) -> None:
         For the first bad value: dotted field, value and the rule.
     """
     _Validator(spec).run()
+
+
+def _affine_point(origin, R, point) -> tuple:
+    """``origin + R point`` (3 numbers or expression strings; ``R`` numeric 3x3)."""
+    out = []
+    for a in range(3):
+        terms = [] if is_number(origin[a]) and float(origin[a]) == 0.0 else [origin[a]]
+        const = 0.0
+        for k in range(3):
+            c, x = float(R[a][k]), point[k]
+            if c == 0.0 or (is_number(x) and float(x) == 0.0):
+                continue
+            if is_number(x):
+                const += c * float(x)
+            else:
+                terms.append(f"{c!r}*({x})")
+        if all(is_number(t) for t in terms):
+            out.append(float(sum(float(t) for t in terms)) + const)
+        else:
+            text = " + ".join(f"({t})" if isinstance(t, str) else repr(float(t)) for t in terms)
+            out.append(text if const == 0.0 else f"{text} + {const!r}")
+    return tuple(out)
 
 
 class _Validator:
@@ -150,7 +174,9 @@ class _Validator:
             fail("name", s.name, f"expected [a-z][a-z0-9_]* with at most {_MAX_MODEL_NAME} "
                                   "characters (the C symbol prefix smic_<name>_)")
         self._type("doc", s.doc, str, "a string")
-        self._type("emit_coriolis_matrix", s.emit_coriolis_matrix, bool, "true or false")
+        if s.emit_coriolis_matrix is not None:
+            self._type("emit_coriolis_matrix", s.emit_coriolis_matrix, bool,
+                       "true or false (or left out: by model size)")
         for k in ("parameters", "joints", "bodies", "arms", "task", "contact_surfaces"):
             if not isinstance(getattr(s, k), tuple):
                 fail(k, getattr(s, k), "expected an array (list)")
@@ -158,20 +184,40 @@ class _Validator:
     def _parameters(self):
         seen = []
         for i, p in enumerate(self.s.parameters):
-            path = f"parameters[{i}]"
-            self._inst(path, p, Parameter)
-            self._unique_name(path, p.name, seen, "parameter", "parameters")
-            self._number(f"{path}.default", p.default)
-            self._type(f"{path}.unit", p.unit, str, "a unit string")
-            self._type(f"{path}.doc", p.doc, str, "a string")
-            self._type(f"{path}.strict", p.strict, bool, "true or false")
-            if p.minimum is not None:
-                self._number(f"{path}.minimum", p.minimum)
-                if p.strict and not p.default > p.minimum:
-                    fail(f"{path}.default", p.default, f"must be > minimum = {p.minimum}")
-                if not p.strict and not p.default >= p.minimum:
-                    fail(f"{path}.default", p.default, f"must be >= minimum = {p.minimum}")
+            self._parameter(f"parameters[{i}]", p, seen)
         self.params = seen
+
+    def _parameter(self, path, p, seen):
+        self._inst(path, p, Parameter)
+        self._unique_name(path, p.name, seen, "parameter", "parameters")
+        self._number(f"{path}.default", p.default)
+        self._type(f"{path}.unit", p.unit, str, "a unit string")
+        self._type(f"{path}.doc", p.doc, str, "a string")
+        self._type(f"{path}.strict", p.strict, bool, "true or false")
+        if p.minimum is not None:
+            self._number(f"{path}.minimum", p.minimum)
+            if p.strict and not p.default > p.minimum:
+                fail(f"{path}.default", p.default, f"must be > minimum = {p.minimum}")
+            if not p.strict and not p.default >= p.minimum:
+                fail(f"{path}.default", p.default, f"must be >= minimum = {p.minimum}")
+
+    def _rotation(self, path, R):
+        """A numeric 3x3 rotation matrix (orthonormal, det = +1)."""
+        if not (isinstance(R, tuple) and len(R) == 3
+                and all(isinstance(r, tuple) and len(r) == 3 for r in R)):
+            fail(path, R, "expected a 3x3 nested list of numbers")
+        for a in range(3):
+            self._numbers(f"{path}[{a}]", R[a], 3)
+        for a in range(3):
+            for b in range(3):
+                dot = sum(R[k][a] * R[k][b] for k in range(3))
+                if abs(dot - (1.0 if a == b else 0.0)) > _ROT_TOL:
+                    fail(path, R, "not orthonormal (R^T R != I)")
+        det = (R[0][0] * (R[1][1] * R[2][2] - R[1][2] * R[2][1])
+               - R[0][1] * (R[1][0] * R[2][2] - R[1][2] * R[2][0])
+               + R[0][2] * (R[1][0] * R[2][1] - R[1][1] * R[2][0]))
+        if det < 0:
+            fail(path, R, "a reflection (det = -1); expected a rotation")
 
     def _joint(self, path, j, previous, names):
         self._inst(path, j, JointSpec)
@@ -202,26 +248,29 @@ class _Validator:
         if j.rpy is not None:
             self._numbers(f"{path}.rpy", j.rpy, 3)
         if j.rotation is not None:
-            R = j.rotation
-            if not (isinstance(R, tuple) and len(R) == 3
-                    and all(isinstance(r, tuple) and len(r) == 3 for r in R)):
-                fail(f"{path}.rotation", R, "expected a 3x3 nested list of numbers")
-            for a in range(3):
-                self._numbers(f"{path}.rotation[{a}]", R[a], 3)
-            for a in range(3):
-                for b in range(3):
-                    dot = sum(R[k][a] * R[k][b] for k in range(3))
-                    if abs(dot - (1.0 if a == b else 0.0)) > _ROT_TOL:
-                        fail(f"{path}.rotation", R, "not orthonormal (R^T R != I)")
-            det = (R[0][0] * (R[1][1] * R[2][2] - R[1][2] * R[2][1])
-                   - R[0][1] * (R[1][0] * R[2][2] - R[1][2] * R[2][0])
-                   + R[0][2] * (R[1][0] * R[2][1] - R[1][1] * R[2][0]))
-            if det < 0:
-                fail(f"{path}.rotation", R, "a reflection (det = -1); expected a rotation")
+            self._rotation(f"{path}.rotation", j.rotation)
         want = "rad" if j.type == "revolute" else "m"
         if j.unit != want:
             fail(f"{path}.unit", j.unit, f"a {j.type} coordinate is in {want!r} (SI)")
         self._type(f"{path}.doc", j.doc, str, "a string")
+        if j.mimic is not None:
+            m = j.mimic
+            self._inst(f"{path}.mimic", m, MimicSpec)
+            self._type(f"{path}.mimic.joint", m.joint, str, "a joint name")
+            self._number(f"{path}.mimic.multiplier", m.multiplier)
+            if m.multiplier == 0:
+                fail(f"{path}.mimic.multiplier", m.multiplier, "must not be 0 (a joint that "
+                                                               "does not move is a fixed one)")
+            self._number(f"{path}.mimic.offset", m.offset)
+        if j.limits is not None:
+            lim = j.limits
+            self._inst(f"{path}.limits", lim, JointLimits)
+            for k in LIMIT_KEYS:
+                if getattr(lim, k) is not None:
+                    self._number(f"{path}.limits.{k}", getattr(lim, k),
+                                 minimum=0.0 if k in ("velocity", "effort") else None)
+            if lim.lower is not None and lim.upper is not None and lim.lower > lim.upper:
+                fail(f"{path}.limits", lim, "lower > upper")
         previous.append(j.name)
         names[j.name] = path
 
@@ -251,7 +300,25 @@ class _Validator:
         for k, (path, j) in enumerate(entries):
             self._later = set(all_names[k + 1:])
             self._joint(path, j, previous, names)
+        self._mimics(entries, names)
         return [j for _, j in entries], {j.name: p for p, j in entries}
+
+    def _mimics(self, entries, names):
+        """A follower's leader is a joint of the model that is a coordinate."""
+        s = self.s
+        followers = {j.name for _, j in entries if j.mimic is not None}
+        base = () if s.base is None else tuple(getattr(s.base, r) for r in DiffDriveBase.ROLES)
+        flex = tuple(s.flexible.coordinates) if isinstance(s.flexible, FlexibleSpec) and \
+            isinstance(s.flexible.coordinates, tuple) else ()
+        for path, j in entries:
+            if j.mimic is None:
+                continue
+            lead = j.mimic.joint
+            coords = [n for n in names if n not in followers and n != j.name]
+            self._name_ref(f"{path}.mimic.joint", lead, coords, "a joint that is a coordinate")
+            if lead in flex or lead in base:
+                fail(f"{path}.mimic.joint", lead, "a follower of a flexible or base coordinate "
+                                                  "is not supported; follow an arm joint")
 
     def _base(self):
         b = self.s.base
@@ -268,7 +335,8 @@ class _Validator:
 
     def _arms(self):
         s = self.s
-        joints, bodies = [], []
+        joints, bodies, frames = [], [], {}
+        arm_params = []
         for i, a in enumerate(s.arms):
             path = f"arms[{i}]"
             self._inst(path, a, ArmSpec)
@@ -278,15 +346,36 @@ class _Validator:
                 self._type(f"{path}.urdf", a.urdf, str, "a file path")
             else:
                 self._type(f"{path}.urdf_text", a.urdf_text, str, "the URDF XML text")
+            if a.package is not None:
+                self._type(f"{path}.package", a.package, str, "an installed distribution name")
+                if a.urdf is None:
+                    fail(f"{path}.package", a.package, "give urdf (a file path of the package) "
+                                                       "with it")
             self._type(f"{path}.parent", a.parent, str, "a joint name or 'world'")
             self._vector(f"{path}.origin", a.origin, 3)
             self._numbers(f"{path}.rpy", a.rpy, 3)
             self._type(f"{path}.prefix", a.prefix, str, "a string")
             if a.prefix and not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", a.prefix):
                 fail(f"{path}.prefix", a.prefix, "expected identifier characters")
-            arm_joints, arm_bodies = read_arm(a, path)
+            if not isinstance(a.lock, Table):
+                fail(f"{path}.lock", a.lock, "expected a list of URDF joint names (locked at 0) "
+                                             "or a table {<joint> = <value>}")
+            if not isinstance(a.parameters, Table):
+                fail(f"{path}.parameters", a.parameters, 'expected a table {"<link>" = ["mass", '
+                                                         '"com", "inertia"]}')
+            arm_joints, arm_bodies, params, arm_frames = read_arm(a, path)
             joints += arm_joints
             bodies += arm_bodies
+            for ppath, prm in params:
+                self._parameter(ppath, prm, self.params)
+                arm_params.append(prm)
+            for link, fr in arm_frames.items():
+                if link in frames:
+                    fail(f"{path}.prefix", a.prefix, f"link {link!r} is also a link of an earlier "
+                                                     "arm; give the arms different prefixes")
+                frames[link] = fr
+        set_field(s, "_arm_parameters", tuple(arm_params))
+        self._frames = frames
         return joints, bodies
 
     def _bodies(self, joints):
@@ -379,6 +468,8 @@ class _Validator:
             self._name_ref(path, c, jn, "a joint")
             if c in base_coords:
                 fail(path, c, "a base pose/wheel coordinate cannot be flexible")
+            if any(j.name == c and j.mimic is not None for j in joints):
+                fail(path, c, "a mimic joint follows another coordinate; it cannot be flexible")
             if c in f.coordinates[:i]:
                 fail(path, c, "listed twice")
         flex = list(f.coordinates)
@@ -442,8 +533,35 @@ class _Validator:
         if e is None:
             raise SpecError("end_effector: missing ([end_effector] joint = ..., point = [...])")
         self._inst("end_effector", e, EndEffectorSpec)
-        self._name_ref("end_effector.joint", e.joint, [j.name for j in joints], "a joint")
+        jn = [j.name for j in joints]
+        if (e.joint is None) == (e.link is None):
+            fail("end_effector", e, "give exactly one of joint (a joint frame) and link (a link "
+                                    "of an imported arm, or a joint name)")
         self._vector("end_effector.point", e.point, 3)
+        if e.joint is not None:
+            self._name_ref("end_effector.joint", e.joint, jn, "a joint")
+            frame = (e.joint, tuple(e.point), None)
+            if e.rotation is not None:
+                self._rotation("end_effector.rotation", e.rotation)
+                frame = (e.joint, tuple(e.point), tuple(tuple(float(x) for x in r)
+                                                         for r in e.rotation))
+        else:
+            if e.rotation is not None:
+                fail("end_effector.rotation", e.rotation, "give it with joint only (a link "
+                                                          "has its own orientation)")
+            frames = self._frames
+            if e.link in frames:
+                f = frames[e.link]
+                frame = (f["joint"], _affine_point(f["origin"], f["rotation"], e.point),
+                         tuple(tuple(float(x) for x in r) for r in f["rotation"]))
+            elif e.link in jn:
+                frame = (e.link, tuple(e.point), None)
+            else:
+                known = list(frames) + jn
+                self._name_ref("end_effector.link", e.link, known,
+                               "a link of an imported arm or a joint")
+        # (joint, point in the joint frame, rotation of the end-effector frame in it or None)
+        set_field(self.s, "_ee_frame", frame)
         ax = e.axes
         if not isinstance(ax, tuple) or not ax:
             fail("end_effector.axes", ax, "expected a non-empty subset of x, y, z")
@@ -464,7 +582,7 @@ class _Validator:
                   f"{len(rows)} rows but only {ns} slow (actuated) velocities "
                   f"({', '.join(s.velocities[s.ny:])}); m <= {ns}")
         coords = list(s.coordinates)
-        names = self.params + coords + [f"ee.{a}" for a in WORLD_AXES]
+        names = self.params + coords + [f"ee.{a}" for a in EE_NAMES]
         seen = []
         de = len(s.end_effector.axes)
         for i, r in enumerate(rows):
@@ -473,9 +591,10 @@ class _Validator:
             self._unique_name(path, r.name, seen, "task row name", "task")
             if not isinstance(r.expr, str):
                 fail(f"{path}.expr", r.expr, "expected an expression string over coordinates, "
-                                              "parameters and ee.x, ee.y, ee.z")
+                                              "parameters and ee.x, ee.y, ee.z, ee.roll, "
+                                              "ee.pitch, ee.yaw")
             used = self._expr(f"{path}.expr", r.expr, names=names, allow_ee=True,
-                              what="names (parameters, coordinates, ee.x|y|z)")
+                              what="names (parameters, coordinates, ee.x|y|z|roll|pitch|yaw)")
             if not any(n in coords or n.startswith("ee.") for n in used):
                 fail(f"{path}.expr", r.expr, "does not depend on the coordinates (use a "
                                               "coordinate name or ee.x, ee.y, ee.z)")

@@ -380,8 +380,19 @@ BAD_URDF = {
     "floating": (_robot(A, B, _joint("fb", "a", "b", "floating")), 'joint "fb" type=\'floating\''),
     "planar": (_robot(A, B, _joint("pl", "a", "b", "planar")), "planar joints are not supported"),
     "unknown_type": (_robot(A, B, _joint("s", "a", "b", "spherical")), "allowed types are"),
-    "mimic": (_robot(A, B, C, _joint("ab", "a", "b"), _joint(
-        "bc", "a", "c", inner='<mimic joint="ab"/>')), 'joint "bc" <mimic>'),
+    "mimic_unknown_leader": (_robot(A, B, C, _joint("ab", "a", "b"), _joint(
+        "bc", "a", "c", inner='<mimic joint="xy"/>')), 'joint "bc" <mimic joint="xy">: no joint'),
+    "mimic_of_fixed": (_robot(A, B, C, _joint("ab", "a", "b", "fixed"), _joint(
+        "bc", "a", "c", inner='<mimic joint="ab"/>')), "that joint is fixed"),
+    "mimic_cycle": (_robot(A, B, C, _joint("ab", "a", "b", inner='<mimic joint="bc"/>'), _joint(
+        "bc", "a", "c", inner='<mimic joint="ab"/>')), "the mimic joints form a cycle"),
+    "mimic_bad_multiplier": (_robot(A, B, C, _joint("ab", "a", "b"), _joint(
+        "bc", "a", "c", inner='<mimic joint="ab" multiplier="x"/>')),
+        'joint "bc" <mimic multiplier=...>'),
+    "limit_reversed": (_robot(A, B, _joint("ab", "a", "b", inner='<limit lower="1" upper="0"/>')),
+                       "lower = 1.0 > upper = 0.0"),
+    "limit_negative_effort": (_robot(A, B, _joint("ab", "a", "b", inner='<limit effort="-1"/>')),
+                              '<limit effort=...>: got -1.0; must be >= 0'),
     "several_roots": (_robot(A, B, C, _joint("ab", "a", "b")), "several root links (a, c)"),
     "two_parents": (_robot(A, B, C, _joint("ab", "a", "b"), _joint("cb", "c", "b")),
                     'joint "cb" <child link="b">: the link already is the child of joint "ab"'),
