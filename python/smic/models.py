@@ -110,6 +110,11 @@ class Model:
         The shared library of a user model ("" for a built-in).
     contact_surfaces : dict
         The description's named contact surfaces (``environment.surface.name``).
+    limits : mapping
+        ``{coordinate: {"lower", "upper", "velocity", "effort"}}`` for the coordinates with
+        limits (URDF ``<limit>`` or ``[[joints]] limits``): position [m or rad], speed [m/s or
+        rad/s], actuator effort [N or N m]; None where not given.  Empty for a model without
+        any.
     """
 
     def __init__(self, core_model):
@@ -133,6 +138,10 @@ class Model:
         self.task_angles = tuple(bool(r["angle"]) for r in self.roles["task_rows"])
         self.actuated = tuple(a["coordinate"] for a in self.roles["actuated"])
         self.ee_axes = tuple(self.roles["end_effector_axes"])
+        self.limits = MappingProxyType({
+            lim["coordinate"]: MappingProxyType({k: v for k, v in lim.items()
+                                                 if k != "coordinate"})
+            for lim in self.roles["limits"]})
         self.layouts = mf["layouts"]
         self._pentries = {e["name"]: e for e in self.layouts["p"]["entries"]}
         self.parameters = MappingProxyType({k: float(e["default"]) for k, e in self._pentries.items()})
