@@ -153,7 +153,14 @@ def _pin_model(spec, P=None, *, mimic=False, urdf_text=None):
              f'rpy="{" ".join(map(repr, arm.rpy))}"/></joint>')
     for i, el in enumerate(ET.fromstring("<r>" + "".join(parts) + mount + "</r>")):
         root.insert(i, el)
-    model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"), mimic=mimic)
+    xml = ET.tostring(root, encoding="unicode")
+    if mimic:
+        try:
+            model = pin.buildModelFromXML(xml, mimic=True)
+        except TypeError:  # pragma: no cover - a Pinocchio without mimic joints (< 3.4)
+            pytest.skip("this Pinocchio has no mimic joints (buildModelFromXML(mimic=True))")
+    else:
+        model = pin.buildModelFromXML(xml)
     model.gravity.linear = np.array([_num(g, P) for g in spec.gravity])
     return model
 
