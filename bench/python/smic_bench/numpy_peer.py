@@ -112,6 +112,9 @@ class NumpyClosedLoop:
         For the parameter and controller layouts.
     """
 
+    #: the plant variant :meth:`plant_acceleration` implements (a subclass may bring another)
+    PLANT = _core.PlantVariant.FLEXIBLE
+
     def __init__(self, run, model):
         if model.name != "model1":
             raise ValueError(f"the NumPy peer implements model1 only, not {model.name}")
@@ -125,7 +128,7 @@ class NumpyClosedLoop:
                        "w_rigid": C["w_rigid"] != 0, "Kp_eta": np.any(C["Kp_eta"] != 0),
                        "Kp_ydot": np.any(C["Kp_ydot"] != 0), "w_secondary": np.any(C["w_secondary"] != 0)}
         bad = [k for k, v in unsupported.items() if v]
-        if (bad or run.plant != _core.PlantVariant.FLEXIBLE
+        if (bad or run.plant != self.PLANT
                 or run.control != _core.ControlMode.CONTINUOUS):
             raise ValueError(f"NumPy peer: unsupported controller/plant variant ({bad}, plant "
                              f"{run.plant}, control {run.control}); it implements the default law")
@@ -174,12 +177,20 @@ class NumpyClosedLoop:
         Mk = ct.mass_matrix(q)
         bias = ct.bias(q, qdk)[1:] + Mk[1:, 0] * ur[2]
         tau = Mk[1:, 1:] @ Thdd + bias + C["w_comp"] * (J.T @ F)
-        # plant (1'): M qdd = [-k (y - u_r) - c (yd - u_r_dot); tau] + Q_c - C qd - G
-        P = pl.P
-        f = np.concatenate([[-P["k"] * (q[0] - ur[0]) - P["c"] * (qd[0] - ur[1])], tau])
-        qdd = np.linalg.solve(pl.mass_matrix(q), f + Qc - pl.bias(q, qd))
+        qdd = self.plant_acceleration(q, qd, tau, Qc, ur)
         Zc_dot = C["A"] @ Zc + C["K1"] @ e + C["K2"] @ ed + C["K3"] @ ef
         return np.concatenate([qd, qdd, Zc_dot, s])
+
+    def plant_acceleration(self, q, qd, tau, Qc, ur):
+        """q'' (4,) of the plant (1') under the inputs ``tau`` (3,) and the contact force ``Qc`` (4,).
+
+        ``ur`` is ``[u_r, u_r', u_r'']`` (3,).  M q'' = [-k (y - u_r) - c (y' - u_r'); tau] + Q_c
+        - C q' - G, with the closed form of the plant parameters.
+        """
+        pl = self.plant
+        P = pl.P
+        f = np.concatenate([[-P["k"] * (q[0] - ur[0]) - P["c"] * (qd[0] - ur[1])], tau])
+        return np.linalg.solve(pl.mass_matrix(q), f + Qc - pl.bias(q, qd))
 
     def initial_state(self):
         """x(0) with Z_c(0) = -F2^-1 (e_dot(0) + F1 e(0)) and I_s(0) = 0 (docs/method.md §1.10)."""
@@ -193,12 +204,16 @@ class NumpyClosedLoop:
         zc = -np.linalg.solve(C["F2"], ed + C["F1"] @ e)
         return np.concatenate([x0, zc, np.zeros(m)])
 
-    def simulate(self, nsteps: int, x=None):
-        """Classical RK4 at the run's dt for ``nsteps`` steps; returns the final state (14,)."""
+    def simulate(self, nsteps: int, x=None, k0: int = 0):
+        """Classical RK4 at the run's dt for ``nsteps`` steps; returns the final state (14,).
+
+        ``x`` is the state at step ``k0`` (time ``k0 dt``; default: :meth:`initial_state` at 0),
+        so that a trajectory can be sampled by consecutive calls.
+        """
         h = self.run.dt
         x = self.initial_state() if x is None else np.array(x, dtype=float)
         f = self.rhs
-        for k in range(nsteps):
+        for k in range(k0, k0 + nsteps):
             t = k * h
             k1 = f(t, x)
             k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
