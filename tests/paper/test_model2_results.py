@@ -32,10 +32,10 @@ from smic.paper import metrics_model2 as m2
 
 HARD_IDS = ("M2-1", "M2-2a", "M2-2b", "M2-2c", "M2-3", "M2-4a", "M2-4b", "M2-5a", "M2-5b",
             "M2-5c", "M2-5d", "M2-6a", "M2-6b", "M2-6c", "M2-9a", "M2-9b")
-SOFT_IDS = ("M2-2s", "M2-7a", "M2-7b", "M2-8a", "M2-8b", "M2-8c", "M2-8d", "M2-9c")
+SOFT_IDS = ("M2-2s", "M2-7a", "M2-7b")
+REPORT_IDS = ("M2-8a", "M2-8b", "M2-8c", "M2-8d")  # measured, no verdict
 # computable without contact (everything else is NaN and fails then)
-CONTACT_FREE = ("M2-4a", "M2-4b", "M2-5c", "M2-5d", "M2-6a", "M2-6b", "M2-9a", "M2-9b",
-                "M2-9c")
+CONTACT_FREE = ("M2-4a", "M2-4b", "M2-5c", "M2-5d", "M2-6a", "M2-6b", "M2-9a", "M2-9b")
 
 
 def _by_id(criteria):
@@ -59,8 +59,10 @@ def criteria(run):
 
 
 def test_default_ids_and_kinds(criteria):
-    assert set(criteria) == set(HARD_IDS) | set(SOFT_IDS)
+    assert set(criteria) == set(HARD_IDS) | set(SOFT_IDS) | set(REPORT_IDS)
     assert {i for i, c in criteria.items() if c.hard} == set(HARD_IDS)
+    assert {i for i, c in criteria.items() if c.passed is None} == set(REPORT_IDS)
+    assert all(criteria[i].limit is None for i in REPORT_IDS)
 
 
 @pytest.mark.parametrize("cid", HARD_IDS)
@@ -69,7 +71,7 @@ def test_default_hard_criterion_passes(criteria, cid):
     assert c.passed, f"{cid}: {c.criterion}: measured {c.measured} {c.unit}, limit {c.limit}"
 
 
-@pytest.mark.parametrize("cid", SOFT_IDS)
+@pytest.mark.parametrize("cid", SOFT_IDS + REPORT_IDS)
 def test_default_soft_criterion_computed(criteria, cid):
     assert math.isfinite(criteria[cid].measured), cid
 
@@ -140,7 +142,7 @@ def make(*, t0=2.7501, tau=0.1, f_offset=0.0, f_spike=0.0, f_gap=None, no_contac
     th_l, th_r = (1 - B_W * KAPPA) * s / R_W, (1 + B_W * KAPPA) * s / R_W
     thd_l, thd_r = (1 - B_W * KAPPA) * v / R_W, (1 + B_W * KAPPA) * v / R_W
     psi = psi + psi_drift * t  # breaks the yaw relation (M2-9a)
-    y_b = y_b + y_slip * t  # lateral slip of the recorded path (M2-9c)
+    y_b = y_b + y_slip * t  # lateral slip of the recorded path (M2-9b)
     # suspension
     z_b = -8.4e-3 + 0.3e-3 * np.exp(-t / 0.2) * np.sin(2 * np.pi * 3 * t)
     t_c_exact = t[np.argmax(t > t0)]
@@ -222,10 +224,9 @@ def test_synthetic_nominal_values():
     assert c["M2-7b"].measured == pytest.approx(0.1, rel=1e-9)
     assert c["M2-8b"].measured == pytest.approx(0.0, abs=1e-6)  # mm: oscillation decayed
     assert c["M2-9a"].measured < 1e-13
-    assert c["M2-9b"].measured < 1e-15
     # circle sampled at h: the central-difference lateral velocity is O(h^2 v^2 kappa)
-    assert 0.0 < c["M2-9c"].measured < 1e-5
-    failed = [i for i, x in c.items() if not x.passed]
+    assert 0.0 < c["M2-9b"].measured < 1e-5
+    failed = [i for i, x in c.items() if x.passed is False]
     assert failed == [], failed
 
 
@@ -258,6 +259,8 @@ HARD_FAILS = [
     ({"ph0": -2.6, "ph_amp": 0.45}, "M2-6b", 3.05),
     ({"ph_amp": 1.2}, "M2-6c", 1.2),
     ({"psi_drift": 1e-7}, "M2-9a", 1e-6),
+    # -sin(psi) * 0 + cos(psi) * 1e-3 with psi = kappa s in [0, 0.42] rad: max at psi = 0
+    ({"y_slip": 1e-3}, "M2-9b", 1e-3),
 ]
 
 
@@ -266,14 +269,15 @@ HARD_FAILS = [
 def test_synthetic_hard_failure(kw, cid, value):
     c = _by_id(m2.model2_metrics(make(**kw)))
     tol = {"abs": H / 2} if cid == "M2-2b" else {"rel": 1e-4}  # a duration: one sample
+    if cid == "M2-9b":  # the slip plus the O(h^2) difference error of the sampled circle
+        tol = {"rel": 1e-3}
     assert c[cid].measured == pytest.approx(value, **tol), cid
     failed = {i for i, x in c.items() if x.hard and not x.passed}
     assert failed == {cid}
 
 
 def test_synthetic_hard_failure_covers_every_hard_id():
-    # M2-9b is covered by test_lateral_velocity_from_velocity_map
-    assert {cid for _, cid, _ in HARD_FAILS} | {"M2-9b"} == set(HARD_IDS)
+    assert {cid for _, cid, _ in HARD_FAILS} == set(HARD_IDS)
 
 
 def test_lateral_velocity_from_velocity_map():
@@ -282,20 +286,41 @@ def test_lateral_velocity_from_velocity_map():
     lat_gen, _ = m2.lateral_velocity(r)
     lat_spec, _ = m2.lateral_velocity(r, spec_velocity_map)
     assert np.max(np.abs(lat_gen)) < 1e-15 and np.max(np.abs(lat_spec)) < 1e-15
-    # a velocity map with a sideways tilt of 0.01 rad gives |v| sin(0.01) and fails M2-9b
+    # M2-9b is measured on the recorded path, not on S: a tilted map does not change it
     c = _by_id(m2.model2_metrics(r, velocity_map=lambda q: spec_velocity_map(q, slip=0.01)))
-    assert c["M2-9b"].measured == pytest.approx(1.5 * math.sin(0.01), rel=1e-9)
-    assert not c["M2-9b"].passed
-    assert {i for i, x in c.items() if x.hard and not x.passed} == {"M2-9b"}
+    assert c["M2-9b"].measured == _by_id(m2.model2_metrics(r))["M2-9b"].measured
+    assert m2.named_metrics(r, velocity_map=lambda q: spec_velocity_map(q, slip=0.01))[
+        "lat_map"] == pytest.approx(1.5 * math.sin(0.01), rel=1e-9)
     with pytest.raises(ValueError, match="velocity_map"):
         m2.model2_metrics(r, velocity_map=lambda q: np.zeros((12, 12)))
 
 
-def test_lateral_slip_of_recorded_path_fails_soft_check():
-    c = _by_id(m2.model2_metrics(make(y_slip=1e-3)))
-    # -sin(psi) * 0 + cos(psi) * 1e-3 with psi = kappa s in [0, 0.42] rad
-    assert 0.9e-3 < c["M2-9c"].measured < 1.01e-3
-    assert not c["M2-9c"].passed
+class _Shifted:
+    """A recorded run with some channels offset (a wrong recorded motion), all else as recorded."""
+
+    def __init__(self, r, **offsets):
+        self._r, self._offsets = r, offsets
+        self.time, self.channels, self.meta = r.time, r.channels, r.meta
+        self.config = r.config
+
+    def __getitem__(self, name):
+        return np.asarray(self._r[name]) + self._offsets.get(name.replace(".", "_"), 0.0)
+
+
+def test_m2_9b_depends_on_the_simulated_motion(run, criteria):
+    """A heading 1e-3 rad off the recorded base path fails M2-9b; S(q) v cannot see it.
+
+    The base drives at up to 1.75 m/s, so the path's lateral velocity against the shifted
+    heading is up to 1.75 sin(1e-3) = 1.7e-3 m/s, 17 times the limit; the lateral velocity
+    from the generated S(q) at the same (shifted) samples stays zero by construction.
+    """
+    assert criteria["M2-9b"].passed and criteria["M2-9b"].measured > 0.0
+    bad = _Shifted(run, q_psi_b=1e-3)
+    c = _by_id(m2.model2_metrics(bad))
+    assert not c["M2-9b"].passed
+    assert c["M2-9b"].measured == pytest.approx(np.max(m2.base_speed(run)) * math.sin(1e-3),
+                                                rel=0.05)
+    assert m2.named_metrics(bad)["lat_map"] < 1e-12
 
 
 def test_soft_criteria_fail_when_out_of_band():
@@ -310,8 +335,8 @@ def test_soft_criteria_fail_when_out_of_band():
 def test_impact_jump_reported():
     c = _by_id(m2.model2_metrics(make(z_step=2e-4)))
     assert c["M2-8b"].measured == pytest.approx(0.2, abs=1e-5)  # mm, a step at t_c
-    assert c["M2-8b"].passed and not c["M2-8b"].hard
-    assert "reported only" in c["M2-8b"].criterion
+    assert c["M2-8b"].passed is None and c["M2-8b"].limit is None and not c["M2-8b"].hard
+    assert "reported without a verdict" in c["M2-8b"].criterion
 
 
 def test_heading_error_is_wrapped():
@@ -415,7 +440,7 @@ def test_cli_run_model2(tmp_path):
     rep = json.loads((out / "summary.json").read_text())
     assert rep["model"] == "model2" and rep["success"]
     ids = [c["id"] for c in rep["criteria"]]
-    assert set(ids) == set(HARD_IDS) | set(SOFT_IDS)
+    assert set(ids) == set(HARD_IDS) | set(SOFT_IDS) | set(REPORT_IDS)
     crit = {c["id"]: c for c in rep["criteria"]}
     assert crit["M2-1"]["passed"]  # contact before 4 s
     assert crit["M2-3"]["measured"] is None and not crit["M2-3"]["passed"]  # t_c + 2 s > T
@@ -438,7 +463,7 @@ def test_paper_literal_runs_and_is_reported():
     assert r.config.plant["s_K"] == 1.0
     assert r.success, r.message
     c = _by_id(m2.model2_metrics(r))
-    assert set(c) == set(HARD_IDS) | set(SOFT_IDS)
+    assert set(c) == set(HARD_IDS) | set(SOFT_IDS) | set(REPORT_IDS)
     for cid in CONTACT_FREE:
         assert math.isfinite(c[cid].measured), cid
     if math.isfinite(c["M2-1"].measured):

@@ -4,7 +4,7 @@ A criterion (:class:`smic.config.criteria.CriterionSpec`, the ``[[criteria]]`` o
 names a metric: a key of :func:`smic.analyze`, or ``"<namespace>.<key>"`` of a metric provider
 registered under the entry-point group ``smic.metrics`` (``smic.plugins``).  :func:`evaluate`
 compares each with its limit and returns :class:`Criterion` rows; a NaN measurement fails, it
-never raises.
+never raises.  A ``kind = "REPORT"`` row is measured and shown without a limit or a verdict.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from ..plugins import load as _load_plugin
 from ..plugins import names as _plugin_names
 
 __all__ = ["Criterion", "evaluate", "evaluate_on", "resolve_metric", "format_table",
-           "to_jsonable", "hard_failures"]
+           "to_jsonable", "hard_failures", "verdict_kind", "verdict_text"]
 
 
 @dataclass(frozen=True)
@@ -39,11 +39,12 @@ class Criterion:
         The check, in words.
     measured : float
         Measured value in ``unit``; NaN if it cannot be computed (e.g. no contact).
-    limit : float or tuple of float
+    limit : float or tuple of float or None
         A float is an upper bound (pass iff ``measured <= limit``); a tuple ``(lo, hi)`` is a
-        closed interval (pass iff ``lo <= measured <= hi``, ``hi`` may be ``inf``).
-    passed : bool
-        Whether the check holds. Always False for a NaN measurement.
+        closed interval (pass iff ``lo <= measured <= hi``, ``hi`` may be ``inf``); None for a
+        row reported without a verdict (kind REPORT).
+    passed : bool or None
+        Whether the check holds. Always False for a NaN measurement; None without a limit.
     hard : bool
         True for HARD (gating) criteria, False for SOFT (reported) ones.
     paper : str
@@ -56,8 +57,8 @@ class Criterion:
     statement: str
     criterion: str
     measured: float
-    limit: float | tuple[float, float]
-    passed: bool
+    limit: float | tuple[float, float] | None
+    passed: bool | None
     hard: bool
     paper: str
     unit: str
@@ -75,9 +76,14 @@ def check(measured: float, limit: float | tuple[float, float]) -> bool:
 
 
 def make(id: str, statement: str, criterion: str, measured: float,
-         limit: float | tuple[float, float], hard: bool, paper: str, unit: str) -> Criterion:
-    """An evaluated :class:`Criterion` (the verdict computed here)."""
+         limit: float | tuple[float, float] | None, hard: bool, paper: str,
+         unit: str) -> Criterion:
+    """An evaluated :class:`Criterion` (the verdict computed here; none for ``limit=None``)."""
     measured = float(measured)
+    if limit is None:
+        if hard:
+            raise ValueError(f"criterion {id}: a HARD criterion needs a limit")
+        return Criterion(id, statement, criterion, measured, None, None, False, paper, unit)
     limit = (float(limit[0]), float(limit[1])) if isinstance(limit, tuple) else float(limit)
     return Criterion(id, statement, criterion, measured, limit, check(measured, limit), hard,
                      paper, unit)
@@ -147,6 +153,8 @@ def _fill(text: str, lookup: Callable[[str], float]) -> str:
 
 
 def _default_text(spec: CriterionSpec) -> str:
+    if spec.reported:
+        return f"{spec.metric} {spec.unit} (reported, no verdict)".rstrip()
     if spec.op == "in":
         lo, hi = spec.limit
         return f"{spec.metric} in [{lo:g}, {hi:g}] {spec.unit}".rstrip()
@@ -178,13 +186,15 @@ def evaluate(specs: Sequence[CriterionSpec], metrics: Mapping[str, Any],
             return resolve_metric(name, metrics, providers)
 
         measured = lookup(spec.metric) * k
-        if spec.op == "in":
+        if spec.reported:
+            limit = None
+        elif spec.op == "in":
             limit = spec.limit
         elif spec.op == "<=":
             limit = spec.limit
         else:  # ">=": the closed interval [limit, inf]
             limit = (spec.limit, math.inf)
-        if spec.relative_to:
+        if spec.relative_to and limit is not None:
             center = lookup(spec.relative_to) * k
             limit = ((center + limit[0], center + limit[1]) if isinstance(limit, tuple)
                      else center + limit)
@@ -219,6 +229,16 @@ def evaluate_on(result, specs: Sequence[CriterionSpec] | None = None,
     return evaluate(specs, metrics, providers)
 
 
+def verdict_kind(c: Criterion) -> str:
+    """``"HARD"``, ``"SOFT"`` or ``"REPORT"`` (no verdict) of an evaluated criterion."""
+    return "HARD" if c.hard else "REPORT" if c.passed is None else "SOFT"
+
+
+def verdict_text(c: Criterion) -> str:
+    """``"PASS"``, ``"FAIL"`` or ``"-"`` (a row reported without a verdict)."""
+    return "-" if c.passed is None else "PASS" if c.passed else "FAIL"
+
+
 def hard_failures(criteria: Sequence[Criterion]) -> list[Criterion]:
     """The HARD criteria that did not pass."""
     return [c for c in criteria if c.hard and not c.passed]
@@ -240,6 +260,8 @@ def _fmt_num(x: float) -> str:
 
 
 def _fmt_limit(c: Criterion) -> str:
+    if c.limit is None:
+        return "-"
     if isinstance(c.limit, tuple):
         return f"[{_fmt_num(c.limit[0])}, {_fmt_num(c.limit[1])}]"
     return f"<= {_fmt_num(c.limit)}"
@@ -251,13 +273,14 @@ def format_table(criteria: Sequence[Criterion]) -> str:
     Returns
     -------
     str
-        One header line, a rule, one line per criterion (id, HARD/SOFT, measured, limit, unit,
-        source value, PASS/FAIL, criterion text) and a closing count line
-        ``"P/N criteria met; F not met (H HARD)"``.
+        One header line, a rule, one line per criterion (id, HARD/SOFT/REPORT, measured, limit,
+        unit, source value, PASS/FAIL, or "-" for a REPORT row, criterion text) and a closing
+        count line ``"P/N criteria met; F not met (H HARD)"`` (N counts the judged rows; ``"; R
+        reported"`` follows when some rows have no verdict).
     """
     head = ("id", "kind", "measured", "limit", "unit", "paper", "result", "criterion")
-    rows = [(c.id, "HARD" if c.hard else "SOFT", _fmt_num(c.measured), _fmt_limit(c), c.unit,
-             c.paper, "PASS" if c.passed else "FAIL", c.criterion) for c in criteria]
+    rows = [(c.id, verdict_kind(c), _fmt_num(c.measured), _fmt_limit(c), c.unit, c.paper,
+             verdict_text(c), c.criterion) for c in criteria]
     widths = [max([len(h)] + [len(row[i]) for row in rows]) for i, h in enumerate(head)]
 
     def line(cells: Sequence[str]) -> str:
@@ -265,11 +288,13 @@ def format_table(criteria: Sequence[Criterion]) -> str:
 
     out = [line(head), line(["-" * w for w in widths])]
     out += [line(row) for row in rows]
-    n_pass = sum(c.passed for c in criteria)
+    judged = [c for c in criteria if c.passed is not None]
+    n_pass = sum(bool(c.passed) for c in judged)
     n_hard_fail = len(hard_failures(criteria))
+    n_reported = len(criteria) - len(judged)
     # worded so that it cannot be mistaken for a test runner's "N passed, N failed" line
-    out.append(f"{n_pass}/{len(criteria)} criteria met; {len(criteria) - n_pass} not met"
-               f" ({n_hard_fail} HARD)")
+    out.append(f"{n_pass}/{len(judged)} criteria met; {len(judged) - n_pass} not met"
+               f" ({n_hard_fail} HARD)" + (f"; {n_reported} reported" if n_reported else ""))
     return "\n".join(out)
 
 
@@ -287,9 +312,9 @@ def to_jsonable(criteria: Sequence[Criterion]) -> list[dict[str, Any]]:
     for c in criteria:
         d = asdict(c)
         d["measured"] = _json_float(c.measured)
-        d["limit"] = ([_json_float(v) for v in c.limit] if isinstance(c.limit, tuple)
-                      else _json_float(c.limit))
-        d["passed"] = bool(c.passed)
+        d["limit"] = (None if c.limit is None else [_json_float(v) for v in c.limit]
+                      if isinstance(c.limit, tuple) else _json_float(c.limit))
+        d["passed"] = None if c.passed is None else bool(c.passed)
         d["hard"] = bool(c.hard)
         out.append(d)
     json.dumps(out, allow_nan=False)  # guard: must serialise

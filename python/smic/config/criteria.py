@@ -10,6 +10,8 @@ A criterion names a metric, a comparison and a limit::
     op = "<="                   # "<=", ">=" or "in"
     limit = 0.02                # a number, or [lo, hi] for "in"
     kind = "HARD"               # HARD gates (smic run --strict exits 1), SOFT is reported
+                                # with a verdict; REPORT is measured and printed without one
+                                # (it takes no op and no limit)
     claim = "contact force settles at F_d = {F_d:g} N"
     unit = "N"                  # optional: the unit of limit and of the reported value
 
@@ -35,7 +37,7 @@ from .values import _check_keys, _choice, _number
 UNIT_SCALES = {"mm": ("m", 1e3), "um": ("m", 1e6), "deg": ("rad", 180.0 / math.pi),
                "mrad": ("rad", 1e3), "ms": ("s", 1e3)}
 OPS = ("<=", ">=", "in")
-KINDS = ("HARD", "SOFT")
+KINDS = ("HARD", "SOFT", "REPORT")
 
 
 @dataclass(frozen=True)
@@ -51,11 +53,14 @@ class CriterionSpec:
         registered under the entry-point group ``smic.metrics``; ``"|name|"`` for the
         absolute value.
     op : str
-        ``"<="`` (limit is an upper bound), ``">="`` (a lower bound) or ``"in"`` (closed interval).
-    limit : float or tuple of float
-        In ``unit``; a pair ``(lo, hi)`` for ``"in"`` (``hi`` may be ``inf``).
+        ``"<="`` (limit is an upper bound), ``">="`` (a lower bound) or ``"in"`` (closed
+        interval); ``""`` for a REPORT row.
+    limit : float or tuple of float or None
+        In ``unit``; a pair ``(lo, hi)`` for ``"in"`` (``hi`` may be ``inf``); None for a
+        REPORT row.
     kind : str
-        ``"HARD"`` or ``"SOFT"``.
+        ``"HARD"`` (gates), ``"SOFT"`` (a verdict that never gates) or ``"REPORT"`` (the value
+        only, for a claim without a measurable limit).
     claim : str
         The claim being checked (may quote metrics as ``{name:fmt}``).
     criterion : str
@@ -71,7 +76,7 @@ class CriterionSpec:
     id: str
     metric: str
     op: str
-    limit: float | tuple
+    limit: float | tuple | None
     kind: str = "HARD"
     claim: str = ""
     criterion: str = ""
@@ -83,18 +88,33 @@ class CriterionSpec:
     def hard(self) -> bool:
         return self.kind == "HARD"
 
+    @property
+    def reported(self) -> bool:
+        """A REPORT row: measured, never judged."""
+        return self.kind == "REPORT"
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["limit"] = list(self.limit) if isinstance(self.limit, tuple) else self.limit
-        return {k: v for k, v in d.items() if v != "" or k in ("id", "metric", "op")}
+        keep = ("id", "metric") if self.reported else ("id", "metric", "op")
+        return {k: v for k, v in d.items() if (v != "" and v is not None) or k in keep}
 
     @staticmethod
     def from_dict(path: str, d: Mapping) -> "CriterionSpec":
         _check_keys(path, d, FIELDS)
-        for key in ("id", "metric", "op", "limit"):
+        kind = _choice(f"{path}.kind", d.get("kind", "HARD"), KINDS)
+        needed = ("id", "metric") if kind == "REPORT" else ("id", "metric", "op", "limit")
+        for key in needed:
             if key not in d:
                 raise ConfigError(f"{path}.{key}: missing; a criterion needs id, metric, op "
-                                  f"({', '.join(OPS)}) and limit")
+                                  f"({', '.join(OPS)}) and limit (kind 'REPORT': id and "
+                                  "metric only)")
+        if kind == "REPORT":
+            extra = [k for k in ("op", "limit") if k in d]
+            if extra:
+                raise ConfigError(f"{path}.{extra[0]} = {d[extra[0]]!r}: a kind 'REPORT' row "
+                                  "is reported without a verdict and takes no op or limit; "
+                                  "use kind 'SOFT' for a limit that never gates")
         texts = {}
         for key in ("id", "metric", "kind", "claim", "criterion", "paper", "unit", "relative_to"):
             v = d.get(key, "")
@@ -108,10 +128,11 @@ class CriterionSpec:
         if not bare or not all(part.isidentifier() for part in bare.split(".")):
             raise ConfigError(f"{path}.metric = {metric!r}: expected a metric name such as "
                               "'F_error', 'error_rms.x_e', 'paper.vib_late' or '|F_error|'")
-        op = _choice(f"{path}.op", d["op"], OPS)
-        kind = _choice(f"{path}.kind", d.get("kind", "HARD"), KINDS)
-        raw = d["limit"]
-        if op == "in":
+        op = "" if kind == "REPORT" else _choice(f"{path}.op", d["op"], OPS)
+        raw = d.get("limit")
+        if kind == "REPORT":
+            limit = None
+        elif op == "in":
             if not isinstance(raw, (list, tuple)) or len(raw) != 2:
                 raise ConfigError(f"{path}.limit = {raw!r}: op 'in' needs [lo, hi] (hi may be "
                                   "inf)")

@@ -22,9 +22,10 @@ def load_criteria(name: str) -> tuple:
 
 def criteria_rows(name: str, kind: str | None = None) -> list[dict]:
     """Table ``name`` as the ``criteria`` list of a config document (``kind`` overrides
-    every row's HARD/SOFT)."""
+    every judged row's HARD/SOFT; REPORT rows, which have no limit, stay REPORT)."""
     rows = [c.to_dict() for c in load_criteria(name)]
     if kind is not None:
         for r in rows:
-            r["kind"] = kind
+            if r.get("kind") != "REPORT":
+                r["kind"] = kind
     return rows

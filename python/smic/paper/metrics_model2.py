@@ -5,9 +5,10 @@ This module turns one closed-loop Model-2 result into the acceptance criteria of
 record and its conventions (a NaN measurement fails, a float limit is an upper bound, a tuple
 ``(lo, hi)`` a closed interval) are those of :mod:`smic.metrics`.
 
-It depends on NumPy and :mod:`smic.metrics` only. The constraint check M2-9b evaluates the
-generated velocity map S(q) of ``smic.get_model("model2")``, imported lazily; a caller can pass
-its own ``velocity_map`` instead (see :func:`model2_metrics`).
+It depends on NumPy and :mod:`smic.metrics` only. The diagnostic ``lat_map`` (not a criterion:
+it is zero by construction) evaluates the generated velocity map S(q) of
+``smic.get_model("model2")``, imported lazily; a caller can pass its own ``velocity_map``
+instead (see :func:`model2_metrics`).
 
 The result object
 -----------------
@@ -19,7 +20,7 @@ Any object ``r`` with
     ``(nt,)`` float array for a channel name. Channels used: ``q.<coord>`` for the 12
     coordinates ``z_b, theta_b, phi_b, x_b, y_b, psi_b, theta_l, theta_r, theta1..theta4``
     [m or rad]; ``qd.<velocity>`` for the 9 state velocities ``z_b, theta_b, phi_b, theta_l,
-    theta_r, theta1..theta4`` [m/s or rad/s] (base speed, M2-9b); ``ee.x``, ``ee.y``,
+    theta_r, theta1..theta4`` [m/s or rad/s] (base speed, ``lat_map``); ``ee.x``, ``ee.y``,
     ``ee.z`` [m]; ``f.contact`` (F_n >= 0 [N]); ``xd.x_e``, ``xd.z_e`` (desired x_e,d, z_e,d [m]).
 ``r.meta``
     dict; used: ``F_d`` [N] (default 2.5), ``dt`` [s] (default: median sample spacing).
@@ -54,11 +55,15 @@ Constraints (M2-9)
     (a) max_t |c(t) - c(0)| with c = psi_b - r_w (theta_r - theta_l)/(2 b_w) [rad], from the
     recorded coordinates (psi_b and the wheel angles are integrated independently by the
     simulator, so this checks the integration of the holonomic yaw relation).
-    (b) max_t |-sin(psi_b) x_b' + cos(psi_b) y_b'| [m/s] with (x_b', y_b') rows 3, 4 of
-    q' = S(q) v, S the generated velocity map evaluated at every recorded (q, v): the
-    lateral rear-axle velocity the simulator integrates.
-    (c) SOFT: the same lateral velocity from central differences of the recorded x_b, y_b
-    (independent of S; it carries the O(h^2) difference error of the recording interval h).
+    (b) max_t |-sin(psi_b) x_b' + cos(psi_b) y_b'| [m/s] with x_b', y_b' the central
+    differences of the recorded x_b, y_b (``lat_fd``; interior samples): the lateral rear-axle
+    velocity of the simulated motion against the recorded heading, independent of S.  It
+    carries the O(h^2) difference error of the recording interval h (about 2e-6 m/s at
+    h = 2 ms in the wall scenario, against the 1e-4 m/s limit); a heading off by 1e-3 rad at
+    1 m/s shows as 1e-3 m/s.
+    ``lat_map`` (diagnostic, no criterion): the same with (x_b', y_b') rows 3, 4 of
+    q' = S(q) v, S the generated velocity map at every recorded (q, v); it is zero by the
+    construction of S, whatever the motion, so it cannot fail.
 
 Without contact nothing raises: every contact-dependent criterion is NaN and fails.
 """
@@ -100,8 +105,6 @@ _DEG = 180.0 / math.pi
 _MM = 1e3
 
 _JUMP_WINDOW = (-0.1, 0.5)  # s relative to t_c (M2-8)
-_LATERAL_FD_LIMIT = 1e-4  # m/s, M2-9c: above the O(h^2) difference error, far below any slip
-_CONSTRAINT_TOL = 1e-9  # docs/method.md M2-9
 
 
 def _after(t: np.ndarray, t0: float) -> np.ndarray:
@@ -373,7 +376,8 @@ def model2_metrics(
         Model-2 result (see module docstring): ``r.time`` (nt,) [s], ``r[name]`` (nt,) per
         channel, ``r.meta`` dict, optional ``r.config.plant``.
     velocity_map : callable, optional
-        ``q (12,) -> S(q) (12, 9)`` for M2-9b; default the generated velocity map of
+        ``q (12,) -> S(q) (12, 9)`` for the ``lat_map`` diagnostic; default the generated
+        velocity map of
         ``smic.get_model("model2")`` with the run's plant parameters (needs the compiled
         extension).
 
@@ -382,10 +386,10 @@ def model2_metrics(
     list of Criterion
         HARD: M2-1, M2-2a (mean force), M2-2b (contact kept), M2-2c (peak force), M2-3,
         M2-4a/b (heading, pitch), M2-5a-d (x_e, z_e late and for all t), M2-6a-c (pitch,
-        roll, roll change), M2-9a/b (yaw relation, lateral velocity from S(q) v).
-        SOFT: M2-2s (mean force within 0.05 N), M2-7a/b (base speed before/after contact),
-        M2-8a-d (jumps at the impact, reported only), M2-9c (lateral velocity from
-        differences of the recorded base path).
+        roll, roll change), M2-9a/b (yaw relation; lateral velocity from differences of the
+        recorded base path against the heading).
+        SOFT: M2-2s (mean force within 0.05 N), M2-7a/b (base speed before/after contact).
+        REPORT (no verdict, ``passed`` None): M2-8a-d (jumps at the impact).
 
     Raises
     ------

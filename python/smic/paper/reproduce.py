@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .._jsonutil import json_default as _json_default
+from ..analysis.criteria import verdict_kind, verdict_text
 
 #: docs/method.md §5: what the paper leaves out or states inconsistently (reported verbatim)
 IRREPRODUCIBLE = [
@@ -285,11 +286,12 @@ def _markdown(report, sections) -> str:
         lines += [f"## {section}", "", "| id | kind | claim | criterion | measured | limit | result |",
                   "|---|---|---|---|---|---|---|"]
         for c in crits:
-            res = "PASS" if c.passed else "FAIL"
+            res = verdict_text(c)
             if c.hard and not c.passed:
                 n_hard_fail += 1
-            lines.append(f"| {c.id} | {'HARD' if c.hard else 'SOFT'} | {c.statement} | "
-                         f"{c.criterion} | {_fmt(c.measured)} {c.unit} | {_fmt(c.limit)} | {res} |")
+            lines.append(f"| {c.id} | {verdict_kind(c)} | {c.statement} | "
+                         f"{c.criterion} | {_fmt(c.measured)} {c.unit} | "
+                         f"{'-' if c.limit is None else _fmt(c.limit)} | {res} |")
         lines.append("")
     lines += ["## What the paper leaves irreproducible (docs/method.md §5)", ""]
     lines += [f"- **{r['item']}**: {r['why']}" for r in report["irreproducible"]]
