@@ -1,4 +1,6 @@
-"""The SMIC law (docs/method.md §1.6–§1.10) checked by its identities: V-9, V-12, V-13, V-16, V-17."""
+"""The SMIC law (docs/method.md §1.6–§1.10) checked by its identities: V-9, V-12, V-13.
+
+V-16 and V-17 are in ``tests/verification/``."""
 
 from __future__ import annotations
 
@@ -109,35 +111,6 @@ def test_v13_sliding_surface_invariance_on_rigid_plant(case):
     e = np.column_stack([r[m.channel("error", row)] for row in m.task_rows])
     err = np.max(np.abs(z[:, :3] - e))
     assert err <= 1e-6, err
-
-
-def test_v16_halving_dt_changes_metrics_less_than_1_percent():
-    from smic.paper import metrics_model1 as metrics
-
-    for case in ("model1-wall", "model1-roof"):
-        runs = [smic.simulate(smic.scenario(case), {"sim.dt": dt, "sim.record_every": 1})
-                for dt in (2e-4, 1e-4)]
-        a, b = (metrics.summary(r) for r in runs)
-        assert abs(a["t_contact"] - b["t_contact"]) < 2 * 2e-4
-        for key in ("F_final", "F_peak", "F_settling_time", "vibration_peak", "Fx_final"):
-            va, vb = a[key], b[key]
-            if abs(vb) < 1e-6:  # e.g. F_x on the frictionless roof: compare absolutely
-                assert abs(va - vb) < 1e-6, (case, key, va, vb)
-            else:
-                assert abs(va - vb) <= 0.01 * abs(vb), (case, key, va, vb)
-
-
-@pytest.mark.parametrize("K_m", [25.0, 100.0, 400.0])
-@pytest.mark.parametrize("K_f", [0.0, 0.02, 0.1])
-def test_v17_impedance_equilibrium(K_m, K_f):
-    """With the wall at x_d - F_d/K_w the steady state has e = 0 and F = F_d for any K_m, K_f."""
-    K_w = 1000.0
-    B = [2 * 0.9 * np.sqrt(K_m + K_f * K_w)] * 2 + [18.0]
-    r = smic.simulate(smic.scenario("model1-wall"),
-                      {"controller.K_m": [K_m, K_m, 100.0], "controller.K_f": [K_f, K_f, 0.0],
-                       "controller.B_m": B, "sim.t_final": 10.0})
-    assert abs(r["e.x_e"][-1]) < 1e-6
-    assert abs(r["f.contact"][-1] - 2.25) < 1e-3
 
 
 def test_v13_contrast_without_compensation_the_surface_moves():
