@@ -31,6 +31,29 @@ def _forbidden() -> set[str]:
     return names
 
 
+def _quoted_forbidden() -> set[str]:
+    """Task rows, coordinates and plant parameters of the built-in models, which the library may
+    not name as string literals ("x_b", 'theta1', "k_phi"...).  Single letters ("k", "x") and
+    names that are also controller-layout entries are too generic to be a model's."""
+    generic = set()
+    out = set()
+    for n in smic.list_models():
+        m = smic.get_model(n)
+        if not m.builtin:
+            continue
+        generic |= {e["name"] for e in m.layouts["pc"]["entries"]}
+        out |= set(m.task_rows) | set(m.coordinates) | set(m.parameters)
+    return {x for x in out if len(x) > 1 and x not in generic}
+
+
+def _quoted_violations(text: str, names: set[str]) -> list[str]:
+    out = []
+    for name in names:
+        for m in re.finditer(r"""(['"])""" + re.escape(name) + r"\1", text):
+            out.append(f"{m.group(0)} at line {text.count(chr(10), 0, m.start()) + 1}")
+    return out
+
+
 def _violations(text: str, forbidden: set[str]) -> list[str]:
     # a name counts where it stands as a token: quoted, or followed by a non-name character
     out = []
@@ -54,7 +77,8 @@ def test_the_scan_covers_the_library():
 
 @pytest.mark.parametrize("path", _library_sources(), ids=lambda p: p.relative_to(LIB).as_posix())
 def test_no_builtin_model_name_in_the_library(path):
-    bad = _violations(path.read_text(), _forbidden())
+    text = path.read_text()
+    bad = _violations(text, _forbidden()) + _quoted_violations(text, _quoted_forbidden())
     assert not bad, f"{path.relative_to(LIB)} names built-in models: {', '.join(sorted(bad))}"
 
 
@@ -65,3 +89,7 @@ def test_the_scan_finds_a_planted_name():
     assert _violations("if cfg.model == 'model2':\n", forbidden)
     assert _violations('x = r["q.y"]\n', forbidden)
     assert not _violations('x = r[model.channel("error", row)]\n', forbidden)
+    quoted = _quoted_forbidden()
+    assert {"x_b", "theta1", "heading"} <= quoted and "k" not in quoted
+    assert _quoted_violations('if "x_b" in model.task_rows:\n', quoted)
+    assert not _quoted_violations('ax.plot(t, f, color="k")\n', quoted)

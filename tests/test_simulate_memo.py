@@ -64,7 +64,7 @@ def test_prepare_returns_independent_arrays(short):
 def test_a_parameter_change_is_not_served_from_a_cache(short):
     a = smic.simulate(short)
     b = smic.simulate(short, {"plant.k": 2500.0})
-    assert b.meta["y_st"] != a.meta["y_st"]  # new static equilibrium
+    assert b.meta["q0"][0] != a.meta["q0"][0]  # new static equilibrium of y
     assert not np.array_equal(a.data, b.data)
 
 

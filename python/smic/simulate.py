@@ -243,8 +243,6 @@ def prepare(cfg: Config) -> RunInputs:
         "dt": sim.dt,
         "t_final": sim.t_final,
         "q0": q0.tolist(),
-        "y_st": q0[:ny].tolist() if ny > 1 else float(q0[0]),
-        "k": float(cfg.plant.get("k", np.nan)),
         "normal": tuple(float(v) for v in n),
         "surface_position": offset,
         "F_d_vector": list(cfg.task.F_d),
@@ -259,11 +257,6 @@ def prepare(cfg: Config) -> RunInputs:
     }
     for i, name in enumerate(model.task_rows):
         meta[f"reference_velocity.{name}"] = float(ref_v0[i])
-    if "x_b" in model.task_rows:
-        meta["base_velocity"] = float(ref_v0[model.task_rows.index("x_b")])
-    row0 = cfg.task.reference[0]
-    if row0.stop_at is not None:
-        meta["x_target"] = row0.stop_at
     options = _core.RunOptions(
         p=p, pm=pm, pc=_packed_controller(model, cfg.controller, cfg.task.secondary), pe=pe,
         ref_x0=ref_x0, ref_v0=ref_v0,

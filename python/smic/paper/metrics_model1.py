@@ -146,11 +146,29 @@ class _ChannelCache:
         return self._cache[name]
 
 
+def _from_run(r: Any) -> dict[str, Any]:
+    """The model-1 constants of a simulated run, from its config and metadata (a result that
+    gives them in ``r.meta`` wins): ``k``, ``y_st`` (the initial, static-equilibrium y),
+    ``base_velocity`` (of task row x_b) and ``x_target`` (the stop of task row x_e)."""
+    out: dict[str, Any] = {}
+    meta = dict(getattr(r, "meta", {}) or {})
+    cfg = getattr(r, "config", None)
+    if cfg is not None and "k" in cfg.plant:
+        out["k"] = float(cfg.plant["k"])
+    if cfg is not None and cfg.task.reference and cfg.task.reference[0].stop_at is not None:
+        out["x_target"] = float(cfg.task.reference[0].stop_at)
+    if "reference_velocity.x_b" in meta:
+        out["base_velocity"] = float(meta["reference_velocity.x_b"])
+    if meta.get("q0"):
+        out["y_st"] = float(meta["q0"][0])  # y is model 1's first (flexible) coordinate
+    return out
+
+
 class _Signals(_ChannelCache):
     """The arrays and constants the metrics need, pulled out of a result once."""
 
     def __init__(self, r: Any, case: str | None = None):
-        meta: Mapping[str, Any] = dict(getattr(r, "meta", {}) or {})
+        meta: Mapping[str, Any] = {**_from_run(r), **dict(getattr(r, "meta", {}) or {})}
         self.meta = meta
         self.t = np.asarray(r.time, dtype=float).reshape(-1)
         if self.t.size < 2:

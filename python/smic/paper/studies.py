@@ -53,7 +53,7 @@ def base_vibration(r, floor=5e-6) -> tuple[float, float]:
         return math.nan, math.nan
     n = r.meta["normal"]
     k = r.config.plant["k"]
-    y_eq = r.meta["y_st"] - r["f.contact"] * n[-1] / k
+    y_eq = r.meta["q0"][0] - r["f.contact"] * n[-1] / k  # y_st: y at the static start
     dev = np.abs(r["q.y"] - y_eq)[i:]
     t = r.time[i:]
     peak = float(dev.max())
