@@ -130,3 +130,36 @@ def test_documented_user_model_defaults(tmp_path):
     a = smic.analyze(r)
     assert r.success and a["F_peak"] == 0.0  # no surface: no contact force
     assert max(abs(a[f"error_max.{row}"]) for row in smic.get_model(cfg.model).task_rows) < 1e-12
+
+
+def _user_doc(tmp_path, body: str = ""):
+    root = Path(__file__).resolve().parents[1]
+    doc = tmp_path / "run.toml"
+    doc.write_text(f'model_file = "{root / "docs" / "examples" / "arm3_on_flexible_base.toml"}"\n'
+                   + body)
+    return doc
+
+
+def test_initial_penetration_is_an_error_naming_surface_and_depth(tmp_path):
+    """A run that would start inside an enabled surface is refused unless the config asks."""
+    cfg = smic.load_config(_user_doc(tmp_path, '[environment.surface]\nname = "wall"\n'))
+    x_e0 = smic.prepare(cfg).meta["initial_ee"][0]  # the wall of the description is ahead
+    assert cfg.environment.surface.offset > x_e0
+    inside = cfg.replace({"environment.surface.offset": x_e0 - 0.25})
+    with pytest.raises(ConfigError, match=r"starts 0\.25 m inside contact surface 'wall'.*"
+                                          r"initial_penetration = true"):
+        smic.prepare(inside)
+    allowed = inside.replace({"environment.surface.initial_penetration": True})
+    assert smic.prepare(allowed).meta["K_w"] > 0  # asked for: the run may start in contact
+    # a disabled surface never presses, even where it would overlap
+    assert smic.prepare(inside.replace({"environment.surface.enabled": False})).meta["K_w"] == 0
+
+
+def test_a_surface_must_be_placed_to_exist(tmp_path):
+    with pytest.raises(ConfigError, match=r"environment\.surface: stiffness without a place"):
+        smic.load_config(_user_doc(tmp_path, "[environment.surface]\nstiffness = 5000.0\n"))
+    with pytest.raises(ConfigError, match=r"enabled = true without a place"):
+        smic.load_config(_user_doc(tmp_path, "[environment.surface]\nenabled = true\n"))
+    placed = smic.load_config(_user_doc(tmp_path, "[environment.surface]\nnormal = [1.0, 0.0]\n"
+                                                  "offset = 2.0\n"))
+    assert placed.environment.surface.enabled and placed.environment.surface.offset == 2.0
