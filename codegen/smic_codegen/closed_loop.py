@@ -69,7 +69,11 @@ def closed_loop(terms: ModelTerms, S: Symbols, rigid: bool, nominal: bool):
     pe, Fn, f_env, Qc = contact(terms, S.E, qx, vx, p)
     ctl = control_law(terms, S, qx, vx, Zc, Is, f_env, Qc, nominal)
     w_hold, u_hold = S.hold[0], S.hold[1:]
-    tau = (1 - w_hold) * ctl["tau"] + w_hold * u_hold
+    # actuator saturation (controller.saturation) on the controller's torque, not on an
+    # open-loop u_fixed; u_max = inf (off) makes both clips exact identities
+    u_max = S.C["u_max"]
+    tau_ctl = ca.fmin(ca.fmax(ctl["tau"], -u_max), u_max)
+    tau = (1 - w_hold) * tau_ctl + w_hold * u_hold
     road = S.road
     if not rigid:
         Mx = terms.f_Mv(qx, p)

@@ -56,6 +56,8 @@ def controller_layout(d: ModelDescription) -> Layout:
             Param("w_rigid", (), 0.0, "1", "weight of u_r (rigid) in y_k"),
             Param("w_impedance", (), 0.0, "1", "1: classical impedance law instead of SMIC"),
             Param("w_secondary", (m,), 0.0, "1", "1: task row tracked in the null space [D-2]"),
+            Param("u_max", (ns,), 1e300, "N or N*m",
+                  "saturation |u| <= u_max of the applied input (controller.saturation; off: inf)"),
         ],
     )
 

@@ -82,6 +82,7 @@ void bind_options(py::module_& m) {
       .value("EVAL_ERROR", Status::kEvalError)
       .value("ILL_CONDITIONED", Status::kIllConditioned)
       .value("INIT_ERROR", Status::kInitError)
+      .value("LIMIT_EXCEEDED", Status::kLimitExceeded)
       .value("CANCELLED", Status::kCancelled)
       .finalize();
   m.def("status_text", [](Status s) { return std::string(smic::to_string(s)); },
@@ -101,6 +102,12 @@ void bind_options(py::module_& m) {
                                       "Which plant the closed loop integrates.")
       .value("FLEXIBLE", smic::PlantVariant::kFlexible)
       .value("RIGID", smic::PlantVariant::kRigid)
+      .finalize();
+  py::native_enum<smic::LimitMode>(m, "LimitMode", "enum.IntEnum",
+                                   "What a run does outside its position/velocity limits.")
+      .value("OFF", smic::LimitMode::kOff)
+      .value("WARN", smic::LimitMode::kWarn)
+      .value("STOP", smic::LimitMode::kStop)
       .finalize();
   py::native_enum<smic::RoadKind>(m, "RoadKind", "enum.IntEnum", "Road input profile u_r(t).")
       .value("NONE", smic::RoadKind::kNone)

@@ -99,6 +99,12 @@ py::dict simulate(const smic::Model& model, const smic::RunOptions& options) {
   r["fail_state"] = Array(model.nx, d.x.data());
   r["fail_value"] = d.fail_value;
   r["nstep"] = d.nstep;
+  r["limit_index"] = d.limit_index;  // worst excess of a position/velocity limit (-1: none)
+  r["limit_value"] = d.limit_value;
+  r["limit_bound"] = d.limit_bound;
+  r["limit_time"] = d.limit_time;
+  r["limit_first_time"] = d.limit_first_time;
+  r["limit_steps"] = d.limit_steps;
   return r;
 }
 

@@ -18,6 +18,7 @@ const char* to_string(Status s) {
     case Status::kEvalError: return "generated function error";
     case Status::kIllConditioned: return "ill-conditioned task Jacobian";
     case Status::kInitError: return "initial compensator state error";
+    case Status::kLimitExceeded: return "limit exceeded";
     case Status::kCancelled: return "cancelled";
   }
   return "unknown";
@@ -107,6 +108,19 @@ void validate(const Model& model, const RunOptions& o) {
   }
   if (!(o.min_dls_ratio >= 0.0 && o.min_dls_ratio < 1.0))  // also rejects NaN
     bad("min_dls_ratio", fmt(o.min_dls_ratio), "must be in [0, 1) (0: off)");
+  check_enum("limits", o.limits, 2, "LimitMode.OFF (0), WARN (1), STOP (2)");
+  if (o.limits != LimitMode::kOff) {
+    const std::size_t want = static_cast<std::size_t>(model.nq + model.nv);
+    for (const auto* f : {&o.limit_lower, &o.limit_upper})
+      if (f->size() != want)
+        bad(f == &o.limit_lower ? "limit_lower" : "limit_upper",
+            std::to_string(f->size()) + " values",
+            "needs nq + nv = " + std::to_string(want) + " bounds of [q, v] unless limits is OFF");
+    for (std::size_t i = 0; i < want; ++i)
+      if (!(o.limit_lower[i] <= o.limit_upper[i]))  // also rejects NaN
+        bad("limit_lower[" + std::to_string(i) + "]", fmt(o.limit_lower[i]),
+            "must be <= limit_upper[" + std::to_string(i) + "] = " + fmt(o.limit_upper[i]));
+  }
   if (o.min_dls_ratio > 0.0 && (model.aux_sigma_min < 0 || model.pc_k_m < 0))
     bad("min_dls_ratio", fmt(o.min_dls_ratio),
         "model " + model.name + " has no aux channel jac.sigma_min or no k_m in pc; use 0 (off)");

@@ -44,6 +44,37 @@ Status check_state(const Model& model, Data& d) {
   }
   return Status::kOk;
 }
+
+// Position/velocity limits on [q, v] (LimitMode kWarn/kStop): here, in the step, rather than in
+// the generated code, because it is a comparison of the state with constant bounds that needs
+// no model terms, and the warn mode keeps a running worst excess across steps, which a pure
+// generated function cannot.  Allocation-free; with kOff the caller skips it (one branch).
+Status check_limits(const Model& model, Data& d) {
+  const double* x = d.x.data();
+  const int n = model.nq + model.nv;
+  bool outside = false;
+  for (int i = 0; i < n; ++i) {
+    const double lo = d.limit_lower[i], hi = d.limit_upper[i];
+    const double bound = x[i] < lo ? lo : (x[i] > hi ? hi : x[i]);
+    if (bound == x[i]) continue;  // inside (or on) the limits
+    const double excess = std::abs(x[i] - bound);
+    if (!outside && d.limit_first_time < 0.0) d.limit_first_time = d.t;
+    outside = true;
+    if (d.limit_index < 0 || excess > std::abs(d.limit_value - d.limit_bound)) {
+      d.limit_index = i;
+      d.limit_value = x[i];
+      d.limit_bound = bound;
+      d.limit_time = d.t;
+    }
+    if (d.limits == LimitMode::kStop) {
+      d.fail_index = i;
+      d.fail_value = x[i];
+      return Status::kLimitExceeded;
+    }
+  }
+  if (outside) ++d.limit_steps;
+  return Status::kOk;
+}
 }  // namespace
 
 bool rhs(const Model& model, Data& d, double t, const double* x, double* xdot, double* aux) {
@@ -65,6 +96,10 @@ void reset(const Model& model, Data& d, const double* x0) {
   d.fail_index = -1;
   d.fail_value = 0.0;
   d.fail_time = 0.0;
+  d.limit_index = -1;
+  d.limit_value = d.limit_bound = d.limit_time = 0.0;
+  d.limit_first_time = -1.0;
+  d.limit_steps = 0;
   d.hold.assign(1 + model.nslow, 0.0);
   if (d.control == ControlMode::kFixed) {
     d.hold[0] = 1.0;
@@ -136,6 +171,7 @@ Status step(const Model& model, Data& d) {
   d.nstep += 1;
   d.t = d.nstep * h;  // n h, not a running sum: no drift over long runs
   d.status = check_state(model, d);
+  if (d.status == Status::kOk && d.limits != LimitMode::kOff) d.status = check_limits(model, d);
   if (d.status != Status::kOk) {
     d.fail_step = d.nstep;
     d.fail_time = d.t;
@@ -156,7 +192,9 @@ std::int64_t run(const Model& model, Data& d, std::int64_t nsteps, int sample_ev
   auto sample = [&]() -> bool {
     // the state itself first (a non-finite initial state is caught before any step), then the
     // outputs: nothing non-finite is ever handed to the sink
-    if (d.nstep == 0 && (d.status = check_state(model, d)) != Status::kOk) {
+    if (d.nstep == 0 && ((d.status = check_state(model, d)) != Status::kOk ||
+                         (d.limits != LimitMode::kOff &&
+                          (d.status = check_limits(model, d)) != Status::kOk))) {
       d.fail_step = 0;
       d.fail_time = d.t;
       return true;

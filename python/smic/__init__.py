@@ -13,7 +13,7 @@ from ._version import __version__
 from .compile import CompileError, cache_dir, cache_entries, clear_cache, compile_model
 from .config import Config, to_toml
 from .documents import load_config
-from .exceptions import ConfigError, SimulationError, SmicError
+from .exceptions import ConfigError, LimitWarning, SimulationError, SmicError
 from .models import Model, get_model, list_models
 from .result import SimResult
 from .scenarios import list_scenarios, scenario
@@ -32,7 +32,7 @@ def __getattr__(name):
 
 
 __all__ = [
-    "CompileError", "ModelSpec", "analyze", "cache_dir", "cache_entries", "clear_cache", "compile_model",
+    "CompileError", "LimitWarning", "ModelSpec", "analyze", "cache_dir", "cache_entries", "clear_cache", "compile_model",
     "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
     "StabilityWarning",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",

@@ -64,3 +64,79 @@ def fast_gain_design(H11, H12, K_eff, c, zeta_target):
     h12 = np.asarray(H12, dtype=float).ravel()
     w_f = np.sqrt(K_eff * H11)
     return max(0.0, (2.0 * zeta_target * w_f - H11 * c) / float(h12 @ h12))
+
+
+def fast_damping_ratios(H11, H12, K_eff, c, k_p) -> np.ndarray:
+    """Damping ratios of the fast design model with the fast law (27), ``K_p = k_p I``.
+
+    ``y'' = -H11 K_eff y - (H11 c + k_p H12 H12^T) y'`` (slow variables frozen, §1.5, §1.9),
+    one ratio ``-Re(lambda)/|lambda|`` per mode (a real eigenvalue counts as 1), ascending.
+
+    Parameters
+    ----------
+    H11 : array (ny, ny)
+    H12 : array (ny, nslow)
+    K_eff : array (ny, ny)   spring plus gravity stiffness [N/m or N m/rad]
+    c : array (ny, ny)       base damping [N s/m or N m s/rad]
+    k_p : float              fast gain
+
+    Returns
+    -------
+    ndarray (ny,)
+    """
+    H11, H12 = np.atleast_2d(H11), np.atleast_2d(H12)
+    ny = H11.shape[0]
+    D = H11 @ np.atleast_2d(c) + k_p * H12 @ H12.T
+    A = np.block([[np.zeros((ny, ny)), np.eye(ny)], [-H11 @ np.atleast_2d(K_eff), -D]])
+    lam = np.linalg.eigvals(A)
+    lam = lam[lam.imag >= 0]  # one per complex pair (and every real root)
+    z = np.where(np.abs(lam.imag) > 1e-12 * np.abs(lam), -lam.real / np.abs(lam), 1.0)
+    return np.sort(z)[:ny] if len(z) >= ny else np.sort(z)
+
+
+def fast_gain_multi(H11, H12, K_eff, c, zeta_target, rel_tol=1e-10, rate_max=np.inf):
+    """The fast-law rule for any number of flexible coordinates: ``K_p = k_p I`` in (27).
+
+    The smallest ``k_p >= 0`` for which every mode of the fast design model
+    (:func:`fast_damping_ratios`) has a damping ratio of at least ``zeta_target``; if no k_p
+    reaches it (a mode the arm cannot move: ``H12`` nearly rank deficient), the k_p that
+    maximises the smallest ratio.  For one flexible coordinate it is the closed form of
+    :func:`fast_gain_design`.  ``rate_max`` [rad/s] caps the gain: no eigenvalue of the fast
+    design model may be faster (an overdamped mode's fast real root is what an explicit
+    integrator at a given dt cannot follow).
+
+    Returns
+    -------
+    k_p : float
+    zetas : tuple of float   the damping ratios with it
+    """
+    H11, H12 = np.atleast_2d(H11), np.atleast_2d(H12)
+
+    ny = H11.shape[0]
+
+    def rate(k):
+        D = H11 @ np.atleast_2d(c) + k * H12 @ H12.T
+        A = np.block([[np.zeros((ny, ny)), np.eye(ny)], [-H11 @ np.atleast_2d(K_eff), -D]])
+        return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+    def worst(k):
+        if rate(k) > rate_max:
+            return -np.inf  # not allowed: counts as worse than any damping ratio
+        return float(np.min(fast_damping_ratios(H11, H12, K_eff, c, k)))
+
+    if worst(0.0) >= zeta_target:
+        return 0.0, tuple(fast_damping_ratios(H11, H12, K_eff, c, 0.0))
+    # scale: the gain that gives a ratio of 1 to a mode of frequency w through |H12|^2
+    w = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(H11 @ np.atleast_2d(K_eff))))))
+    k0 = 2.0 * w / max(float(np.max(np.linalg.eigvalsh(H12 @ H12.T))), 1e-300)
+    grid = k0 * np.logspace(-6, 3, 91)
+    vals = [worst(k) for k in grid]
+    hit = next((i for i, v in enumerate(vals) if v >= zeta_target), None)
+    if hit is None:
+        k = float(grid[int(np.argmax(vals))])
+        return k, tuple(fast_damping_ratios(H11, H12, K_eff, c, k))
+    lo, hi = (0.0 if hit == 0 else float(grid[hit - 1])), float(grid[hit])
+    while hi - lo > rel_tol * hi:  # bisection to the smallest gain meeting the target
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if worst(mid) >= zeta_target else (mid, hi)
+    return hi, tuple(fast_damping_ratios(H11, H12, K_eff, c, hi))

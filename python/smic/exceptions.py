@@ -15,3 +15,8 @@ class SimulationError(SmicError, RuntimeError):
     def __init__(self, message, result=None):
         super().__init__(message)
         self.result = result
+
+
+class LimitWarning(UserWarning):
+    """A run left a position or velocity limit (``sim.limits = "warn"``): one per run, naming
+    the coordinate, the worst value, the limit and when."""

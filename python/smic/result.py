@@ -86,6 +86,14 @@ class SimResult:
                        f"(controller.k_m = {k_m:g}); {kept} Keep the reference away from "
                        "singular configurations (inside the workspace) or lower "
                        "sim.min_dls_ratio.")
+            elif out["status"] == _core.Status.LIMIT_EXCEEDED:  # sim.limits = "stop"
+                bound = float(out["limit_bound"])
+                fail["limit"] = bound
+                side = "upper" if fail["value"] > bound else "lower"
+                msg = (f"{where}: beyond its {side} limit {bound:.6g} "
+                       f"{model.channel_units[idx] if 0 <= idx < len(names) else ''} "
+                       f"(sim.limits = 'stop'); {kept} Change the reference or the gains, "
+                       "or set sim.limits = 'warn' to let the run go on.")
             else:
                 msg = f"{where}; {kept} A smaller sim.dt or softer gains may help."
         meta = dict(meta, smic_version=__version__)

@@ -8,6 +8,7 @@ batches, go through it.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 import weakref
 from dataclasses import dataclass
 from typing import Any, Mapping
@@ -17,7 +18,7 @@ import numpy as np
 from . import _core
 from .config import Config
 from .control import compensator_gains
-from .exceptions import ConfigError, SimulationError
+from .exceptions import ConfigError, LimitWarning, SimulationError
 from .models import Model, get_model
 from .result import SimResult
 from .stability import check_dt
@@ -49,9 +50,12 @@ def _memo(cache: dict, key, compute):
 
 def _packed_controller(model: Model, c, secondary) -> np.ndarray:
     """:func:`pack_controller`, memoized on the (frozen) controller section; returns a copy."""
-    key = (model.name, tuple((f.name, getattr(c, f.name)) for f in dataclasses.fields(c)
-                             if f.name != "model"), tuple(sorted(c.model.items())),
-           tuple(secondary))
+    def hashable(v):
+        return tuple(sorted(v.items())) if isinstance(v, Mapping) else v
+
+    key = (model.name, tuple((f.name, hashable(getattr(c, f.name)))
+                             for f in dataclasses.fields(c) if f.name != "model"),
+           tuple(sorted(c.model.items())), tuple(secondary))
     return _memo(_CONTROLLERS, key, lambda: pack_controller(model, c, secondary)).copy()
 
 
@@ -96,11 +100,62 @@ class RunInputs:
         return RunInputs(options, self.meta)
 
 
+def description_limits(model: Model) -> dict:
+    """The joint limits of the model's description, ``{coordinate: {"lower", "upper",
+    "velocity", "effort"}}`` (any key may be missing; from the manifest's ``roles.limits``,
+    e.g. the URDF ``<limit>`` of an imported arm)."""
+    return {e["coordinate"]: e for e in model.roles.get("limits", ())}
+
+
+def limit_bounds(model: Model, sim) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds ``(lower, upper)`` (nq + nv,) on ``[q, v]``: the description's limits with
+    ``sim.position_limits`` / ``sim.velocity_limits`` taking precedence; +-inf where none."""
+    nq, nv = model.nq, model.nv
+    lower, upper = np.full(nq + nv, -np.inf), np.full(nq + nv, np.inf)
+    for name, e in description_limits(model).items():
+        if name in model.coordinates:
+            i = model.coordinates.index(name)
+            lower[i], upper[i] = e.get("lower", -np.inf), e.get("upper", np.inf)
+        if name in model.velocities and e.get("velocity") is not None:
+            j = nq + model.velocities.index(name)
+            lower[j], upper[j] = -e["velocity"], e["velocity"]
+    for name, (lo, hi) in sim.position_limits.items():
+        i = model.coordinates.index(name)
+        lower[i], upper[i] = lo, hi
+    for name, vmax in sim.velocity_limits.items():
+        j = nq + model.velocities.index(name)
+        lower[j], upper[j] = -vmax, vmax
+    return lower, upper
+
+
+def saturation_bounds(model: Model, c) -> np.ndarray:
+    """``u_max`` (nslow,) of ``controller.saturation``: inf (no clipping) where none applies."""
+    u_max = np.full(model.nslow, np.inf)
+    if c.saturation == "off":
+        return u_max
+    table = c.saturation
+    if c.saturation == "effort":
+        table = {k: e["effort"] for k, e in description_limits(model).items()
+                 if e.get("effort") is not None and k in model.actuated}
+        if not table:
+            raise ConfigError(f"controller.saturation = 'effort': model {model.name}'s "
+                              "description gives no effort limit for any actuated coordinate "
+                              f"({', '.join(model.actuated)}); give a table {{coordinate = "
+                              "u_max}} or 'off'")
+    for name, v in table.items():
+        u_max[model.actuated.index(name)] = v
+    return u_max
+
+
 def pack_controller(model: Model, c, secondary=()) -> np.ndarray:
     """Pack a :class:`~smic.config.ControllerConfig` into the generated ``pc`` layout.
 
     ``secondary`` names the task rows tracked in the null space of the others (``task.secondary``).
     """
+    if c.gains == "auto":
+        raise ConfigError("controller.gains = 'auto': the gains are not designed yet; run "
+                          "cfg, report = smic.design(cfg) first (smic run and smic.sweep do "
+                          "it), or give the gains and remove controller.gains")
     mats = {k: np.array(getattr(c, k)) for k in ("M_m", "B_m", "K_m", "K_f", "F1", "F2", "A")}
     K1, K2, K3 = compensator_gains(mats["M_m"], mats["B_m"], mats["K_m"], mats["K_f"],
                                    mats["F1"], mats["F2"], mats["A"])
@@ -123,6 +178,7 @@ def pack_controller(model: Model, c, secondary=()) -> np.ndarray:
         "w_rigid": 1.0 if c.slow_configuration == "rigid" else 0.0,
         "w_impedance": 1.0 if c.law == "impedance" else 0.0,
         "w_secondary": np.array([1.0 if r in secondary else 0.0 for r in model.task_rows]),
+        "u_max": saturation_bounds(model, c),
     }
     return _pack(model.layouts["pc"], values)
 
@@ -234,6 +290,9 @@ def prepare(cfg: Config) -> RunInputs:
                "c_w": surf.damping if surf.enabled else 0.0}
     pe = _pack(model.layouts["pe"], pe_vals)
     road = cfg.environment.road
+    lim_lo, lim_hi = limit_bounds(model, sim)
+    # no finite bound: the check is off in the core (the fast path), whatever sim.limits says
+    limited = sim.limits != "off" and bool(np.isfinite(lim_lo).any() or np.isfinite(lim_hi).any())
     nsteps = int(round(sim.t_final / sim.dt))
     hold_every = max(1, int(round(sim.control_period / sim.dt))) if sim.control_period > 0 else 1
     meta = {
@@ -282,6 +341,9 @@ def prepare(cfg: Config) -> RunInputs:
                  and cfg.controller.fast == "none" and cfg.controller.law == "smic"
                  and not cfg.task.secondary),
         min_dls_ratio=sim.min_dls_ratio,
+        limits=_core.LimitMode[sim.limits.upper()] if limited else _core.LimitMode.OFF,
+        limit_lower=lim_lo if limited else np.zeros(0),
+        limit_upper=lim_hi if limited else np.zeros(0),
     )
     return RunInputs(options, meta)
 
@@ -354,6 +416,22 @@ def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
     # the cached meta is shared between runs of one Config: give each result its own lists
     meta = {k: (list(v) if isinstance(v, list) else v) for k, v in run.meta.items()}
     result = SimResult.from_core(model, cfg, meta, out)
+    if run.limits == _core.LimitMode.WARN and out["limit_index"] >= 0:
+        warnings.warn(limit_message(model, cfg, out), LimitWarning, stacklevel=2)
     if not result.success and on_error == "raise":
         raise SimulationError(result.message, result)
     return result
+
+
+def limit_message(model: Model, cfg: Config, out: Mapping) -> str:
+    """One line on the worst excess of a position/velocity limit in a run (``out``: the
+    core's result with ``limit_index``, ``limit_value``, ``limit_bound``, ``limit_time``,
+    ``limit_first_time``, ``limit_steps``)."""
+    i = int(out["limit_index"])
+    name, unit = model.channels[i], model.channel_units[i]
+    value, bound = float(out["limit_value"]), float(out["limit_bound"])
+    side = "upper" if value > bound else "lower"
+    return (f"{cfg.name or model.name}: {name} reached {value:.6g} {unit} at "
+            f"t = {float(out['limit_time']):.4g} s, beyond its {side} limit {bound:.6g} {unit} "
+            f"(first outside a limit at t = {float(out['limit_first_time']):.4g} s, "
+            f"{int(out['limit_steps'])} steps outside); sim.limits = 'stop' stops the run there")

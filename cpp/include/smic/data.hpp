@@ -25,6 +25,14 @@ struct Data : RunOptions {
   int fail_index = -1;          // channel that failed: state component (< nx) or nx + aux index
   double fail_value = 0.0;      // its value
 
+  // ---- limits (LimitMode kWarn / kStop; written by step) ----
+  int limit_index = -1;         // state component of the worst excess so far (-1: none)
+  double limit_value = 0.0;     // its value at the worst excess
+  double limit_bound = 0.0;     // the bound it exceeded
+  double limit_time = 0.0;      // time of the worst excess [s]
+  double limit_first_time = -1.0;  // first time any limit was exceeded [s] (-1: never)
+  std::int64_t limit_steps = 0;    // states (steps) outside the limits
+
   // ---- scratch (sized by make_data; never reallocated in step) ----
   std::vector<double> k1, k2, k3, k4, xs;  // stage derivatives and stage state (nx)
   std::vector<double> ref;                 // [x_d, x_d_dot, x_d_ddot, F_d] (4 m)

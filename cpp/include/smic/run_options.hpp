@@ -23,6 +23,8 @@ enum class Status : int {
   kIllConditioned = 4,  ///< at a sample, the DLS ratio s^2/(s^2 + k_m) of the task Jacobian
                         ///< (s = aux channel jac.sigma_min) fell below min_dls_ratio
   kInitError = 5,       ///< cl_init (the compensator's initial state Z_c(0)) returned an error
+  kLimitExceeded = 6,   ///< with LimitMode::kStop, a coordinate or velocity left its limits
+                        ///< [limit_lower, limit_upper] (fail_index the state component)
   kCancelled = 100,     ///< a batch run stopped by cancellation (or never started)
 };
 
@@ -41,6 +43,13 @@ enum class ControlMode : int {
   kContinuous = 0,     ///< controller evaluated at every integrator stage
   kZeroOrderHold = 1,  ///< controller sampled every `hold_every` steps and held
   kFixed = 2,          ///< a constant torque `u_fixed` (open loop / passive runs)
+};
+
+/// What a run does when a coordinate or velocity leaves [limit_lower, limit_upper].
+enum class LimitMode : int {
+  kOff = 0,   ///< no check (the fast path: one branch per step)
+  kWarn = 1,  ///< keep running; Data::limit_* record the worst excess (Python: LimitWarning)
+  kStop = 2,  ///< stop with Status::kLimitExceeded at the first step outside the limits
 };
 
 /// Road input u_r(t) (same for every flexible coordinate, scaled by `road_amp`).
@@ -86,6 +95,10 @@ struct RunOptions {
   /// ill-conditioned task Jacobian check (Status::kIllConditioned) at every sample: stop when
   /// r = s^2 / (s^2 + k_m) < min_dls_ratio; in [0, 1), 0: off
   double min_dls_ratio = 0.0;
+  /// position and velocity limits, checked on the state after every step (and the initial one)
+  LimitMode limits = LimitMode::kOff;
+  std::vector<double> limit_lower;  ///< lower bounds of [q, v] (nq + nv, -inf: none); empty if off
+  std::vector<double> limit_upper;  ///< upper bounds of [q, v] (nq + nv, +inf: none); empty if off
 };
 
 /// The size a vector field must have for a model.
@@ -129,6 +142,11 @@ void for_each_field(Visitor&& visit) {
   visit("min_dls_ratio", &O::min_dls_ratio, S::kScalar,
         "stop (Status.ILL_CONDITIONED) when s^2/(s^2 + k_m) of jac.sigma_min falls below; "
         "in [0, 1), 0: off");
+  visit("limits", &O::limits, S::kScalar, "position/velocity limit check (LimitMode)");
+  visit("limit_lower", &O::limit_lower, S::kAny,
+        "lower bounds of [q, v] (nq + nv; -inf: none), needed unless limits is OFF");
+  visit("limit_upper", &O::limit_upper, S::kAny,
+        "upper bounds of [q, v] (nq + nv; +inf: none), needed unless limits is OFF");
 }
 
 /// Check `opts` against `model`: every vector's size, every scalar's range, every blend.

@@ -271,6 +271,15 @@ class ControllerConfig:
         Null-space damping [D-3] [1/s] (redundant tasks only).
     model : mapping
         The controller's own model parameters where they differ from the plant (mismatch).
+    saturation : "off" | "effort" | mapping
+        Clip the applied input to ``|u_a| <= u_max,a``: off (default), the effort limits of
+        the model's description (``"effort"``), or ``{actuated coordinate: u_max}`` [N or N m]
+        (coordinates not named are not clipped).  Channel ``u.<a>`` is the clipped input.
+    gains : "" | "auto"
+        ``"auto"``: :func:`smic.design` chooses every gain this section does not give
+        (listed in ``given``); ``""`` (default): the gains are as written.
+    given : tuple of str
+        With ``gains = "auto"``, the gain fields the document gave explicitly (they win).
     """
 
     law: str = "smic"
@@ -291,6 +300,9 @@ class ControllerConfig:
     k_m: float = 1e-4
     K_N: float = 0.0
     model: Mapping = field(default_factory=lambda: MappingProxyType({}))
+    saturation: Any = "off"
+    gains: str = ""
+    given: tuple = ()
 
     @staticmethod
     def from_dict(path, d, model) -> "ControllerConfig":
@@ -327,7 +339,67 @@ class ControllerConfig:
             k_m=_number(f"{path}.k_m", d.get("k_m", 1e-4), 0.0, unit="m^2"),
             K_N=_number(f"{path}.K_N", d.get("K_N", 0.0), 0.0, unit="1/s"),
             model=MappingProxyType(mm),
+            saturation=_saturation(f"{path}.saturation", d.get("saturation", "off"), model),
+            gains=_choice(f"{path}.gains", d.get("gains", ""), ("", "auto")),
+            given=_given(path, d) if d.get("gains", "") == "auto" else (),
         )
+
+
+#: the fields of [controller] that smic.design chooses when gains = "auto"
+DESIGNED_GAINS = ("M_m", "B_m", "K_m", "K_f", "F1", "F2", "A", "k_s", "beta", "phi", "fast",
+                  "K_p", "K_N")
+
+
+def _given(path, d) -> tuple:
+    """The designed gain fields a document gives explicitly (``given`` itself if present:
+    the round trip of a Config keeps what the user wrote, not the filled-in defaults)."""
+    if "given" in d:
+        g = d["given"]
+        if (not isinstance(g, (list, tuple))
+                or any(not isinstance(k, str) or k not in DESIGNED_GAINS for k in g)):
+            raise ConfigError(f"{path}.given = {g!r}: expected a list of gain fields from "
+                              f"{', '.join(DESIGNED_GAINS)}")
+        return tuple(sorted(g))
+    return tuple(sorted(k for k in d if k in DESIGNED_GAINS))
+
+
+def _saturation(path, v, model):
+    """``"off"``, ``"effort"`` or a read-only ``{actuated coordinate: u_max > 0}``."""
+    if isinstance(v, str):
+        return _choice(path, v, ("off", "effort"))
+    if not isinstance(v, Mapping):
+        raise ConfigError(f"{path} = {v!r}: expected 'off', 'effort' (the description's effort "
+                          f"limits) or a table {{actuated coordinate = u_max}} over "
+                          f"{', '.join(model.actuated)}")
+    for k in v:
+        if k not in model.actuated:
+            raise ConfigError(f"{path}.{k}: not an actuated coordinate of model {model.name}"
+                              f"{_suggest(k, model.actuated)}; actuated: "
+                              f"{', '.join(model.actuated)}")
+    return MappingProxyType({k: _number(f"{path}.{k}", x, 0.0, strict=True, unit="N or N*m")
+                             for k, x in v.items()})
+
+
+def _limit_table(path, v, names, pair):
+    """``{name: [lower, upper]}`` (``pair``) or ``{name: v_max}`` (symmetric, > 0), read-only."""
+    if not isinstance(v, Mapping):
+        raise ConfigError(f"{path} = {v!r}: expected a table {{name = "
+                          f"{'[lower, upper]' if pair else 'v_max'}}} over {', '.join(names)}")
+    out = {}
+    for k, x in v.items():
+        if k not in names:
+            raise ConfigError(f"{path}.{k}: not one of the model's names{_suggest(k, names)}; "
+                              f"allowed: {', '.join(names)}")
+        if pair:
+            if not isinstance(x, (list, tuple)) or len(x) != 2:
+                raise ConfigError(f"{path}.{k} = {x!r}: expected [lower, upper]")
+            lo, hi = _number(f"{path}.{k}.0", x[0]), _number(f"{path}.{k}.1", x[1])
+            if not lo < hi:
+                raise ConfigError(f"{path}.{k} = [{lo}, {hi}]: lower must be < upper")
+            out[k] = (lo, hi)
+        else:
+            out[k] = _number(f"{path}.{k}", x, 0.0, strict=True)
+    return MappingProxyType(out)
 
 
 MAX_STEPS = 200_000_000
@@ -359,6 +431,15 @@ class SimConfig:
         ``r = s^2 / (s^2 + controller.k_m) < min_dls_ratio`` with ``s`` the smallest singular
         value of the task Jacobian on the primary rows (channel ``jac.sigma_min``).  E.g. 0.5
         stops once ``s < sqrt(k_m)``.  With ``k_m = 0`` the ratio is 1 unless J is singular.
+    limits : str
+        ``"warn"`` (default): one :class:`smic.LimitWarning` per run that leaves a position or
+        velocity limit, naming the coordinate, the worst value, the limit and when; ``"stop"``:
+        the run fails with status ``"limit exceeded"`` (``_core.Status.LIMIT_EXCEEDED``) at the
+        first step outside, the trajectory kept up to the last good sample; ``"off"``.
+    position_limits : mapping
+        ``{coordinate: [lower, upper]}`` [m or rad]; overrides the description's limits.
+    velocity_limits : mapping
+        ``{velocity: v_max}`` (``|v| <= v_max``) [m/s or rad/s]; overrides the description's.
     """
 
     dt: float = 2e-4
@@ -372,6 +453,9 @@ class SimConfig:
     qd0: tuple = ()
     start: str = "equilibrium"
     min_dls_ratio: float = 0.0
+    limits: str = "warn"
+    position_limits: Mapping = field(default_factory=lambda: MappingProxyType({}))
+    velocity_limits: Mapping = field(default_factory=lambda: MappingProxyType({}))
 
     @staticmethod
     def from_dict(path, d, model) -> "SimConfig":
@@ -406,6 +490,11 @@ class SimConfig:
             qd0=_vector(f"{path}.qd0", d.get("qd0", 0.0), model.nv),
             start=_choice(f"{path}.start", d.get("start", "equilibrium"), ("equilibrium", "given")),
             min_dls_ratio=_number(f"{path}.min_dls_ratio", d.get("min_dls_ratio", 0.0)),
+            limits=_choice(f"{path}.limits", d.get("limits", "warn"), ("off", "warn", "stop")),
+            position_limits=_limit_table(f"{path}.position_limits", d.get("position_limits", {}),
+                                         model.coordinates, pair=True),
+            velocity_limits=_limit_table(f"{path}.velocity_limits", d.get("velocity_limits", {}),
+                                         model.velocities, pair=False),
         )
         if not 0.0 <= cfg.min_dls_ratio < 1.0:  # r = s^2 / (s^2 + k_m) < 1: 1 would always fail
             raise ConfigError(f"{path}.min_dls_ratio = {cfg.min_dls_ratio}: must be in [0, 1) "
