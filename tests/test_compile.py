@@ -335,11 +335,24 @@ def test_the_tutorial_runs_as_documented(tmp_path):
     s = report["summary"]
     assert report["model"] == "arm3" and report["units"]["error_final.pitch_e"] == "rad"
     assert s["t_contact"] == pytest.approx(2.993, abs=2e-3)
-    assert s["F_final"] == pytest.approx(1.636, abs=2e-3)  # the pitch-drift deficit explained there
     assert abs(s["error_final.y_e"]) < 1e-3 and abs(s["error_final.pitch_e"]) < 1e-5
     assert s["deflection_peak.y_b"] > 0 and s["deflection_peak.phi_b"] > 0
-    r = smic.simulate(smic.load_config(EXAMPLES / "arm3_wall.toml"), {"plant.k_phi": 4000.0})
-    assert r["f.contact"][-200:].mean() == pytest.approx(1.962, abs=2e-3)
+    # the force deficit is what the page derives: the slow law does not see the tool velocity
+    # J_y y_dot of the drifting platform, b = J_Theta Theta_dot != 0 at the wall, and the
+    # compensator at rest gives F_d - F = K_w (B_m - M_m F1) b / (K_m + K_f K_w)
+    cfg = smic.load_config(EXAMPLES / "arm3_wall.toml")
+    model, c = smic.get_model(cfg.model), cfg.controller
+    r = smic.simulate(cfg)
+    late = np.flatnonzero(r.time > r.time[-1] - 1.0)
+    b = np.mean([(model.task_jacobian(r.q[k], cfg.plant) @ r.group("qd")[k, model.ny:])[0]
+                 for k in late])
+    Bm, Mm, Km, Kf, F1 = (np.array(getattr(c, n))[0, 0] for n in ("B_m", "M_m", "K_m", "K_f",
+                                                                   "F1"))
+    Kw = cfg.environment.surface.stiffness
+    assert 2.0 - s["F_final"] == pytest.approx(Kw * (Bm - Mm * F1) * b / (Km + Kf * Kw), rel=0.01)
+    # ... and F1 = M_m^-1 B_m removes it where the platform is stiff enough for the gains
+    r = smic.simulate(cfg, {"plant.k_phi": 4000.0, "controller.F1": list(np.diag(c.B_m))})
+    assert r["f.contact"][late].mean() == pytest.approx(2.0, rel=0.02)
     assert r["f.contact"][-200:].min() > 0  # contact held to the end
 
 

@@ -19,11 +19,15 @@ section that the config does not give, from the model at the initial configurati
    costs only ``K_w delta / (1 + FORCE_DOMINANCE)`` of force; ``B_m`` critically damped;
    ``F1 = omega_s / 4``, ``F2 = I``, ``A = -I`` (they drop out on the surface, (I-imp));
    ``beta = omega_s^2``, ``k_s = 2 zeta_s omega_s phi`` (§1.7).
-3. **Fast law** (27) with ``K_p = k_p I`` from :func:`smic.control.fast_gain_multi`: the
-   smallest k_p that gives every fast mode of the design model a damping ratio of at least
-   ``zeta_f``, for any number of flexible coordinates.  It is switched on only where the
-   separation ``omega_f / omega_s`` is at least the margin and the passive damping is below
-   ``zeta_f``.
+3. **Fast law** (27): :func:`smic.control.fast_gain_multi` gives ``K_p = k_p I``, the smallest
+   k_p that gives every fast mode of the design model a damping ratio of at least ``zeta_f``
+   (for any number of flexible coordinates, capped so that no fast eigenvalue outruns the
+   integrator at ``sim.dt``).  The report states it, but the design leaves the fast law off
+   (``fast = "none"``) unless ``fast_law=True`` is asked for: on the tutorial robot the rule's
+   gain (k_p = 2.1, fast damping 0.41 -> at least 0.41) makes the closed loop diverge at
+   t = 1.45 s at every margin tried (5, 8), while the same design without it runs; the frozen
+   design model (12) leaves out the coupling of the fast torque into the slow loop, which at a
+   separation of 5-8 is not small.
 
 Gains the config gives (``controller.given``) are kept; the report then states the margins they
 leave, and a :class:`DesignWarning` names the mode and the frequencies where they break the
@@ -98,8 +102,9 @@ class DesignReport:
     dt_limit : float                   the smallest stability limit of the designed run [s]
     dt_limit_mode : str                its mode
     dt_ratio : float                   sim.dt / dt_limit
-    fast_gain : float                  k_p of the fast law (0: off)
-    fast_damping : tuple of float      damping ratios of the fast modes with it (arm free)
+    fast_gain : float                  k_p of the fast-law rule (applied only if fast_law)
+    fast_damping : tuple of float      damping ratios of the fast design model with it
+    fast_applied : bool                the designed config uses the fast law
     gains : dict                       the designed fields of [controller] (given ones included)
     given : tuple of str               the fields the config gave
     notes : tuple of str               warnings and the choices that were capped
@@ -116,6 +121,7 @@ class DesignReport:
     dt_ratio: float
     fast_gain: float
     fast_damping: tuple
+    fast_applied: bool = False
     gains: dict = field(default_factory=dict)
     given: tuple = ()
     notes: tuple = ()
@@ -126,7 +132,7 @@ class DesignReport:
                 "omega_slow": self.omega_slow, "separation": self.separation,
                 "dt_limit": self.dt_limit, "dt_limit_mode": self.dt_limit_mode,
                 "dt_ratio": self.dt_ratio, "fast_gain": self.fast_gain,
-                "fast_damping": list(self.fast_damping),
+                "fast_damping": list(self.fast_damping), "fast_applied": self.fast_applied,
                 "fast_modes": [{"case": m.case, "omega": m.omega, "zeta": m.zeta,
                                 "coordinate": m.coordinate} for m in self.fast_modes],
                 "given": list(self.given), "notes": list(self.notes)}
@@ -142,10 +148,9 @@ class DesignReport:
             f"  separation omega_f / slow       {self.separation:.3g} (margin {self.margin:g})",
             f"  dt / stability limit            {self.dt_ratio:.3g} (limit {self.dt_limit:.3g} s,"
             f" {self.dt_limit_mode}; safe below {SAFETY_FRACTION:g})",
-            f"  fast law (27) k_p               "
-            + (f"{self.fast_gain:.4g} (fast damping ratios "
-               f"{', '.join(f'{z:.2f}' for z in self.fast_damping)})" if self.fast_gain > 0
-               else "off"),
+            f"  fast law (27) rule k_p          {self.fast_gain:.4g} (fast damping ratios "
+            f"{', '.join(f'{z:.2f}' for z in self.fast_damping)}; "
+            + ("applied)" if self.fast_applied else "not applied: fast = 'none')"),
         ]
         if self.given:
             lines.append(f"  kept from the config            {', '.join(self.given)}")
@@ -215,7 +220,8 @@ def _diag(v) -> list:
 
 
 def design(config: Config, *, margin: float = DEFAULT_MARGIN, zeta_s: float = 1.0,
-           zeta_m: float = 1.0, zeta_f: float = FAST_DAMPING, phi: float | None = None):
+           zeta_m: float = 1.0, zeta_f: float = FAST_DAMPING, phi: float | None = None,
+           fast_law: bool = False):
     """Choose the SMIC gains of ``config`` from its model (see the module docstring).
 
     Parameters
@@ -229,6 +235,9 @@ def design(config: Config, *, margin: float = DEFAULT_MARGIN, zeta_s: float = 1.
         Damping ratios of the boundary layer, the target impedance and the fast modes.
     phi : float, optional
         Boundary layer width [row unit / s]; default: the config's ``controller.phi``.
+    fast_law : bool
+        Switch the fast law (27) on with the rule's gain (where the passive damping is below
+        ``zeta_f`` and the gain is allowed at ``sim.dt``); default off (see the module docs).
 
     Returns
     -------
@@ -291,13 +300,10 @@ def design(config: Config, *, margin: float = DEFAULT_MARGIN, zeta_s: float = 1.
     k_p, zetas = fast_gain_multi(H11, H12, _stiffness_for(model, q0, config.plant),
                                  _damping_for(model, q0, config.plant), zeta_f,
                                  rate_max=omega_dt)
-    if (model.ny and min(md.zeta for md in free) < zeta_f and min(zetas) > -np.inf
-            and omega_f / omega_s >= margin):
+    if fast_law and model.ny and min(md.zeta for md in free) < zeta_f:
         gains["fast"], gains["K_p"] = "ydot", k_p
     else:
         gains["fast"], gains["K_p"] = "none", 0.0
-        k_p = 0.0
-        zetas = tuple(md.zeta for md in free)
     d = config.to_dict()
     ctl = d["controller"]
     for k in DESIGNED_GAINS:
@@ -327,7 +333,8 @@ def design(config: Config, *, margin: float = DEFAULT_MARGIN, zeta_s: float = 1.
         fast_modes=tuple(modes), omega_f=omega_f, margin=float(margin), omega_s=omega_s,
         omega_slow=omega_slow, separation=separation, dt_limit=lim.limit,
         dt_limit_mode=lim.mode.name, dt_ratio=sim.dt / lim.limit, fast_gain=float(k_p),
-        fast_damping=tuple(float(z) for z in zetas), gains=gains,
+        fast_damping=tuple(float(z) for z in zetas),
+        fast_applied=gains["fast"] != "none", gains=gains,
         given=tuple(sorted(given)), notes=tuple(notes))
     return out, report
 
