@@ -90,6 +90,11 @@ def cmd_run(args) -> int:
         overrides[k.strip()] = _parse_value(v.strip())
     if overrides:
         cfg = cfg.replace(overrides)
+    from .design import resolve
+
+    cfg, design_report = resolve(cfg)  # controller.gains = "auto": smic.design
+    if design_report is not None:
+        print(design_report)
     draw = load_plugin("figures", cfg.figures, "figures") if cfg.figures else plot_run
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -107,6 +112,8 @@ def cmd_run(args) -> int:
               "status": r.status, "message": r.message, "wall_time_s": wall,
               "t_end": float(r.time[-1]) if len(r.time) else None,
               "meta": {k: v for k, v in r.meta.items()}}
+    if design_report is not None:
+        report["design"] = design_report.to_dict()
     crit = []
     if r.success:
         report["summary"] = s = analyze(r)
@@ -127,12 +134,25 @@ def cmd_run(args) -> int:
         print(format_table(crit))
     print(f"\nwrote {out}/: config.toml, trajectory.csv, summary.json"
           + (f", {len(report.get('figures', []))} figures" if report.get("figures") else ""))
+    if args.animate:
+        from .plotting.animate import animate
+
+        print(f"wrote {animate(out, exaggeration=args.exaggeration)}")
     if not r.success:
         return 2
     if args.strict and hard_failures(crit):
         print(f"smic run --strict: {len(hard_failures(crit))} HARD criteria not met: "
               + ", ".join(c.id for c in hard_failures(crit)), file=sys.stderr)
         return 1
+    return 0
+
+
+def cmd_animate(args) -> int:
+    from .plotting.animate import animate
+
+    path = animate(args.folder, args.out, exaggeration=args.exaggeration, frames=args.frames,
+                   png_frames=args.png)
+    print(f"smic animate: wrote {path}")
     return 0
 
 
@@ -262,7 +282,20 @@ def main(argv=None) -> int:
     pr.add_argument("--strict", action="store_true",
                     help="exit 1 if a HARD criterion of the config is not met")
     pr.add_argument("--no-figures", action="store_true", help="write no figures (faster)")
+    pr.add_argument("--animate", action="store_true",
+                    help="also write animation.gif (smic animate DIR)")
+    pr.add_argument("--exaggeration", type=float, default=20.0,
+                    help="scale of the flexible deflections in the animation (default 20)")
     pr.set_defaults(fn=cmd_run)
+    pa = sub.add_parser("animate", help="3-D animation of a run folder written by smic run")
+    pa.add_argument("folder", help="DIR of `smic run ... --out DIR`")
+    pa.add_argument("--out", default=None, help="output .gif (default DIR/animation.gif) or .mp4")
+    pa.add_argument("--exaggeration", type=float, default=20.0,
+                    help="scale of the flexible deflections (default 20; 1: true scale)")
+    pa.add_argument("--frames", type=int, default=80, help="number of frames (default 80)")
+    pa.add_argument("--png", type=int, action="append", default=[], metavar="I",
+                    help="also save frame I as DIR/frame_I.png (repeatable)")
+    pa.set_defaults(fn=cmd_animate)
     ps = sub.add_parser("sweep", help="run a parameter sweep (SWEEP.toml: base config + "
                         "[sweep] table); write Parquet and plots")
     ps.add_argument("target", help="SWEEP.toml (see docs/sweeps.md)")
