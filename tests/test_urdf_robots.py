@@ -426,3 +426,30 @@ def test_panda_example_compiles_and_matches_pinocchio(rng):
     assert model.limits["panda_joint1"]["effort"] == 87.0
     assert set(model.limits) == set(spec.coordinates[3:])  # the arm joints; base has none
     assert "C" not in model.functions  # 10 coordinates: no Christoffel matrix by default
+
+
+# --- 5. errors of the description ------------------------------------------------------------
+
+@pytest.mark.parametrize("change, fragment", [
+    ({"end_effector": {"link": "tool1"}}, "end_effector.link = 'tool1': not a link of an "
+                                          "imported arm or a joint (did you mean 'tool0'?)"),
+    ({"end_effector": {"link": "tool0", "joint": "x_v"}}, "give exactly one of joint"),
+    ({"emit_coriolis_matrix": "yes"}, "emit_coriolis_matrix = 'yes'"),
+])
+def test_bad_end_effector_or_option_names_the_field(change, fragment):
+    from smic_codegen.errors import SpecError
+    from smic_codegen.spec_io import toml_loads
+
+    d = toml_loads()(UR5.read_text())
+    d.update(change)
+    with pytest.raises(SpecError) as exc:
+        ModelSpec.from_dict(d, base_dir=EXAMPLES)
+    assert fragment in str(exc.value)
+
+
+def test_roles_limits_list_only_the_given_keys():
+    spec = _spec(UR5)
+    lim = {e["coordinate"]: e for e in SpecDescription(spec).joint_limits}
+    assert set(lim) == {c for c in spec.coordinates[3:]}
+    assert lim["elbow_joint"] == {"coordinate": "elbow_joint", "lower": -3.14159265359,
+                                  "upper": 3.14159265359, "velocity": 3.15, "effort": 150.0}

@@ -128,8 +128,8 @@ def roles(d: ModelDescription) -> dict:
     dict
         ``task_rows`` (name, unit, angle), ``flexible`` (coordinate, unit), ``actuated``
         (coordinate, unit of its input, input channel), ``end_effector_axes``,
-        ``contact_surfaces``, ``limits`` (coordinate, lower, upper, velocity, effort; None
-        where not given) and ``channels``: per channel role, ``{member: channel}`` or, for
+        ``contact_surfaces``, ``limits`` (coordinate and those of lower, upper, velocity,
+        effort that are given) and ``channels``: per channel role, ``{member: channel}`` or, for
         a scalar role, the channel name.
     """
     channels = {}

@@ -65,8 +65,8 @@ class ModelDescription:
     contact_surfaces: tuple = ()
     #: emit the Christoffel matrix C(q, qd) (differentiates M: only for small models)
     emit_coriolis_matrix: bool = True
-    #: limits of coordinates, plain dicts {coordinate, lower, upper, velocity, effort} (None
-    #: where not given; from URDF <limit> or [[joints]] limits; not in the generated code)
+    #: limits of coordinates, plain dicts {coordinate, lower, upper, velocity, effort} (a key
+    #: not given is absent; from URDF <limit> or [[joints]] limits; not in the generated code)
     joint_limits: tuple = ()
 
     # --- structure -------------------------------------------------------------------------

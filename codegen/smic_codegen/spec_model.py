@@ -69,7 +69,8 @@ class SpecDescription(ModelDescription):
         self.force_map = tuple(self._force_row(r) for r in spec.task)
         self.emit_coriolis_matrix = spec.emits_coriolis_matrix
         self.joint_limits = tuple(
-            {"coordinate": j.name, **{k: getattr(j.limits, k) for k in LIMIT_KEYS}}
+            {"coordinate": j.name, **{k: getattr(j.limits, k) for k in LIMIT_KEYS
+                                      if getattr(j.limits, k) is not None}}
             for j in self._joints if j.limits is not None and j.name in self._coord)
         self.contact_surfaces = tuple(dataclasses.asdict(c) for c in spec.contact_surfaces)
 

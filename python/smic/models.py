@@ -113,7 +113,7 @@ class Model:
     limits : mapping
         ``{coordinate: {"lower", "upper", "velocity", "effort"}}`` for the coordinates with
         limits (URDF ``<limit>`` or ``[[joints]] limits``): position [m or rad], speed [m/s or
-        rad/s], actuator effort [N or N m]; None where not given.  Empty for a model without
+        rad/s], actuator effort [N or N m]; a key not given is absent.  Empty for a model without
         any.
     """
 

@@ -503,3 +503,45 @@ def test_compiled_urdf_model_matches_pinocchio(rng, tmp_path, monkeypatch):
         nle_pin = np.array(pin.nonLinearEffects(model, data, q_pin, v_pin), copy=True)
         np.testing.assert_allclose(m.mass_matrix(q)[np.ix_(perm, perm)], M_pin, rtol=0, atol=1e-10)
         np.testing.assert_allclose(m.nonlinear_effects(q, qd)[perm], nle_pin, rtol=0, atol=1e-10)
+
+
+# --- 4. limits, lock, mimic of the import ------------------------------------------------------
+
+def test_limits_are_read_and_a_continuous_joint_has_no_position_range():
+    text = _robot(A, B, C, _joint("ab", "a", "b", inner='<axis xyz="0 0 1"/><limit lower="-1" '
+                                                      'upper="2" velocity="3" effort="4"/>'),
+                  _joint("bc", "b", "c", "continuous",
+                         inner='<limit lower="-1" upper="1" velocity="5"/>'))
+    joints, _ = load_urdf(text, parent="world")
+    assert joints[0]["limits"] == {"lower": -1.0, "upper": 2.0, "velocity": 3.0, "effort": 4.0}
+    assert joints[1]["limits"] == {"velocity": 5.0}  # the URDF spec ignores lower/upper here
+
+
+@pytest.mark.parametrize("lock, fragment", [
+    ({"xx": 0.0}, "arms.lock: 'xx' is not a joint of the URDF"),
+    ({"ab": 3.0}, "arms.lock.ab: 3.0 is outside the URDF joint range [-1.0, 2.0]"),
+    ({"bc": 0.0}, "arms.lock: 'bc' follows 'ab' (<mimic>); lock 'ab'"),
+    ({"ab": 0.5, "bc": 0.1}, "arms.lock.bc: got 0.1, but the joint follows 'ab'"),
+])
+def test_bad_lock_is_rejected(lock, fragment):
+    text = _robot(A, B, C, _joint("ab", "a", "b", inner='<axis xyz="0 0 1"/><limit lower="-1" '
+                                                      'upper="2"/>'),
+                  _joint("bc", "a", "c", inner='<mimic joint="ab" multiplier="2"/>'))
+    with pytest.raises(UrdfError, match=None) as exc:
+        load_urdf(text, parent="world", lock=lock)
+    assert fragment in str(exc.value)
+
+
+def test_lock_of_a_leader_locks_its_follower_at_the_mimic_value():
+    """A locked revolute joint's motion goes into the origin: the child frame is Rot(z, v)."""
+    text = _robot(A, B, C, _joint("ab", "a", "b", inner='<axis xyz="0 0 1"/>'),
+                  _joint("bc", "a", "c", inner='<axis xyz="0 0 1"/><mimic joint="ab" '
+                                               'multiplier="2" offset="0.1"/>'))
+    joints, _ = load_urdf(text, parent="world")
+    assert joints[1]["mimic"] == {"joint": "ab", "multiplier": 2.0, "offset": 0.1}
+    frames = link_frames(text, parent="world", lock={"ab": 0.3})
+    assert load_urdf(text, parent="world", lock={"ab": 0.3})[0] == []  # no coordinate left
+    np.testing.assert_allclose(frames["c"]["rotation"], rpy_matrix((0, 0, 2 * 0.3 + 0.1)),
+                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(frames["b"]["rotation"], rpy_matrix((0, 0, 0.3)), rtol=0,
+                               atol=1e-15)
