@@ -82,7 +82,10 @@ def _passive(model, dt, t_final=0.6, seed=3):
     cfg = smic.Config.from_dict({"model": model.name})
     over = {"environment.surface.enabled": False, "sim.record_every": 1, "sim.dt": dt,
             "sim.t_final": t_final, "sim.start": "given", "sim.q0": list(q),
-            "sim.qd0": list(v), **undamped}
+            "sim.qd0": list(v), **undamped,
+            # nothing holds a passive arm inside its URDF ranges (spatial4's j4 spins past its
+            # 5 rad/s <limit>): the energy check is about the integrator, not the limits
+            "sim.limits": "off"}
     return smic.simulate(cfg, over, u_fixed=np.zeros(model.nslow))
 
 
