@@ -15,7 +15,7 @@ import casadi as ca
 
 from .channels import AUX_GROUPS
 from .contact import contact, environment_layout
-from .controller import control_law, controller_layout
+from .controller import control_law, controller_layout, initial_compensator_state
 from .description import ModelDescription
 from .mechanics import ldl_solve
 from .schema import Layout
@@ -115,7 +115,7 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
     qx, vx, _, _ = _state_parts(d, S.x)
     pe0, Fn0, f_env0, Qc0 = contact(terms, S.E, qx, vx, S.p)
     ctl0 = control_law(terms, S, qx, vx, ca.SX.zeros(d.m), ca.SX.zeros(d.m), f_env0, Qc0, False)
-    zc0 = -ca.solve(S.C["F2"], ctl0["ed"] + ca.mtimes(S.C["F1"], ctl0["e"]))
+    zc0 = initial_compensator_state(S.C, ctl0)
     fns.append(GenFunction("cl_init", cse_function("cl_init", ins, [zc0], INPUT_NAMES, ["Zc0"]),
                            "compensator initial state (docs/method.md §1.10)"))
     return fns

@@ -59,5 +59,12 @@ def contact(terms: ModelTerms, E, qv, vv, P_vec):
     delta_d = ca.dot(n, ca.mtimes(Jcv, vv))
     Fn = ca.if_else(delta > 0, ca.fmax(0, E["K_w"] * delta + E["c_w"] * delta_d), 0)
     f_env = Fn * n  # force the robot exerts on the environment (world)
-    Qc = -ca.mtimes(Jcv.T, f_env)  # generalized force of f_c = -f_env on the robot (v-space)
-    return pe, Fn, f_env, Qc
+    return pe, Fn, f_env, generalized_contact_force(Jcv, f_env)
+
+
+def generalized_contact_force(Jcv, f_env):
+    """``Q_c = -J_cv^T f_env`` (nv,): the generalized force of ``f_c = -f_env`` on the robot in
+    the state velocities, from the contact Jacobian ``J_cv`` (dim_ee, nv) and the force
+    ``f_env`` (dim_ee,) [N] the robot exerts on the environment.  Shared by :func:`contact` and
+    the exported controller, which gets ``f_env`` as a measurement."""
+    return -ca.mtimes(Jcv.T, f_env)

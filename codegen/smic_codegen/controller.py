@@ -184,3 +184,12 @@ def control_law(terms: ModelTerms, S, qv, vv, Zc, Is, f_env, Qc, nominal: bool) 
     # twins output it, so the stage functions do not compute it)
     sigma = sigma_min_primary(Jk, w_sec)
     return dict(tau=tau, s=s, e=e, ed=ed, Zc_dot=Zc_dot, Is_dot=s, xd=xd, sigma_min=sigma)
+
+
+def initial_compensator_state(C, ctl: dict):
+    """``Z_c(0) = -F2^-1 (e_dot(0) + F1 e(0))``, so that ``s_c(0) = 0`` (docs/method.md §1.10).
+
+    ``C`` the controller entries, ``ctl`` a :func:`control_law` evaluated with ``Z_c = 0``;
+    returns SX (m,).  Shared by ``cl_init`` and the exported controller (one formula).
+    """
+    return -ca.solve(C["F2"], ctl["ed"] + ca.mtimes(C["F1"], ctl["e"]))

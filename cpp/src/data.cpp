@@ -21,6 +21,7 @@ Data make_data(const Model& model) {
   d.x0.assign(model.nq + model.nv, 0.0);
   d.x.assign(model.nx, 0.0);
   d.hold.assign(1 + model.nslow, 0.0);
+  d.z_held.assign(2 * model.m, 0.0);
   for (auto* v : {&d.k1, &d.k2, &d.k3, &d.k4, &d.xs}) v->assign(model.nx, 0.0);
   d.ref.assign(4 * model.m, 0.0);
   d.road.assign(3 * model.ny, 0.0);

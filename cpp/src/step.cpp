@@ -85,12 +85,19 @@ void reset(const Model& model, Data& d, const double* x0) {
 Status step(const Model& model, Data& d) {
   const int n = model.nx;
   const double h = d.dt, t = d.t;
-  // zero-order hold: sample the controller at the start of every hold period
+  const int nz0 = model.nq + model.nv, nz = 2 * model.m;  // [Z_c, I_s] = x[nz0, nz0 + nz)
+  // zero-order hold: a sampled-data controller.  At the start of every hold period it reads the
+  // state, holds its torque, and advances its own states [Z_c, I_s] once by forward Euler over
+  // the period T = hold_every dt with the sampled rates; the plant's integrator does not move
+  // them (a digital controller sees no intra-period states).  smic.export_controller's C mirrors
+  // exactly this (docs/deploy.md).
   if (d.control == ControlMode::kZeroOrderHold && d.nstep % d.hold_every == 0) {
     d.hold[0] = 0.0;
     if (!rhs(model, d, t, d.x.data(), d.k1.data(), d.aux.data())) goto eval_error;
     d.hold[0] = 1.0;
     for (int i = 0; i < model.nslow; ++i) d.hold[1 + i] = d.aux[model.aux_u + i];
+    const double period = d.hold_every * h;
+    for (int i = 0; i < nz; ++i) d.z_held[i] = d.x[nz0 + i] + period * d.k1[nz0 + i];
   }
   {
     Vec x(d.x.data(), n), xs(d.xs.data(), n);
@@ -133,6 +140,8 @@ Status step(const Model& model, Data& d) {
       }
     }
   }
+  if (d.control == ControlMode::kZeroOrderHold)
+    for (int i = 0; i < nz; ++i) d.x[nz0 + i] = d.z_held[i];
   d.nstep += 1;
   d.t = d.nstep * h;  // n h, not a running sum: no drift over long runs
   d.status = check_state(model, d);

@@ -21,6 +21,7 @@ from .simulate import prepare, simulate
 from .stability import StabilityWarning
 from .sweep import sweep  # noqa: E402  (needs pandas only when called)
 from .analysis import analyze
+from .export import export_controller
 
 def __getattr__(name):
     # the description classes live with the code generator (no CasADi needed to import them)
@@ -36,5 +37,5 @@ __all__ = [
     "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
     "StabilityWarning",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",
-    "simulate", "sweep", "to_toml", "__version__",
+    "simulate", "sweep", "to_toml", "export_controller", "__version__",
 ]
