@@ -245,6 +245,26 @@ def cmd_reproduce(args) -> int:
     return 0 if not hard_fail else 1
 
 
+def cmd_export_controller(args) -> int:
+    from .export import export_controller
+
+    cfg = _load(args.target, args.gains)
+    overrides = {}
+    for item in args.set or []:
+        path, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set {item!r}: expected PATH=VALUE")
+        overrides[path.strip()] = _parse_value(value.strip())
+    if overrides:
+        cfg = cfg.replace(overrides)
+    exp = export_controller(cfg, args.out, name=args.name, harness=args.harness)
+    print(f"wrote {exp.prefix} ({len(exp.files)} files) to {exp.directory}: "
+          f"make -C {exp.directory}" + (" && make -C {0} harness".format(exp.directory)
+                                         if exp.harness else "")
+          + f"; the I/O contract is {exp.directory / 'README.md'}")
+    return 0
+
+
 def main(argv=None) -> int:
     from .exceptions import ConfigError, SmicError
 
@@ -287,6 +307,18 @@ def main(argv=None) -> int:
     pk.add_argument("--cache", default=None, help="cache directory (default: $SMIC_CACHE_DIR "
                     "or ~/.cache/smic)")
     pk.set_defaults(fn=cmd_cache)
+    px = sub.add_parser("export-controller", help="write the config's SMIC controller as a "
+                        "dependency-free C99 library (docs/deploy.md)")
+    px.add_argument("target", help="scenario name or CONFIG.toml (needs sim.control_period > 0)")
+    px.add_argument("--out", required=True, help="export folder")
+    px.add_argument("--name", default=None, help="library name: smic_ctrl_<name> (default: the "
+                    "model's name)")
+    px.add_argument("--harness", action="store_true", help="also write harness/: the generated "
+                    "plant and a C closed loop of the config's scenario")
+    px.add_argument("--gains", default=None, help="one of the scenario's gain sets")
+    px.add_argument("--set", action="append", metavar="PATH=VALUE",
+                    help="override a config field, e.g. --set sim.control_period=1e-3")
+    px.set_defaults(fn=cmd_export_controller)
     pp = sub.add_parser("reproduce", help="regenerate the paper's results and check its claims "
                         "(figures + report.md / report.json)")
     pp.add_argument("--out", required=True, help="output directory")
