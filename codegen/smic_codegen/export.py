@@ -260,7 +260,7 @@ def write_export(d: ModelDescription, manifest: dict, out, *, name: str, values:
     table = "\n".join(
         f"| `{e['name']}` | {e['offset']} | {e['rows']}×{e['cols']} | {e['unit']} | "
         f"{_table_value(params[e['offset']:e['offset'] + e['size']])} | "
-        f"{'**not read by this export (nominal variant)**; ' if e['name'] in unused else ''}"
+        f"{'**not read by this export's law (nominal variant)**; ' if e['name'] in unused else ''}"
         f"{e['doc']} |" for e in entries)
     harness_row = ("| `harness/` | the equivalence harness: this controller on the generated "
                    "plant of the model, `make harness && harness/harness OUT.bin` |"
