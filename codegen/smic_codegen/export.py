@@ -37,6 +37,9 @@ LAW_INPUTS = ["q", "qd", "f_contact", "z", "ref", "road", "pm", "pc"]
 #: its outputs
 LAW_OUTPUTS = ["u", "zdot", "s", "e"]
 
+#: README mark of a parameter the exported law does not read (CasADi sparsity, not a list)
+NOT_READ = "**not read by the law of this export (nominal variant)**; "
+
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -260,7 +263,7 @@ def write_export(d: ModelDescription, manifest: dict, out, *, name: str, values:
     table = "\n".join(
         f"| `{e['name']}` | {e['offset']} | {e['rows']}×{e['cols']} | {e['unit']} | "
         f"{_table_value(params[e['offset']:e['offset'] + e['size']])} | "
-        f"{'**not read by this export's law (nominal variant)**; ' if e['name'] in unused else ''}"
+        f"{NOT_READ if e['name'] in unused else ''}"
         f"{e['doc']} |" for e in entries)
     harness_row = ("| `harness/` | the equivalence harness: this controller on the generated "
                    "plant of the model, `make harness && harness/harness OUT.bin` |"
