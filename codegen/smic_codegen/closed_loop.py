@@ -15,7 +15,7 @@ import casadi as ca
 
 from .channels import AUX_GROUPS
 from .contact import contact, environment_layout
-from .controller import control_law, controller_layout, initial_compensator_state
+from .controller import control_law, controller_layout, initial_compensator_state, saturated
 from .description import ModelDescription
 from .mechanics import ldl_solve
 from .schema import Layout
@@ -71,8 +71,7 @@ def closed_loop(terms: ModelTerms, S: Symbols, rigid: bool, nominal: bool):
     w_hold, u_hold = S.hold[0], S.hold[1:]
     # actuator saturation (controller.saturation) on the controller's torque, not on an
     # open-loop u_fixed; u_max = inf (off) makes both clips exact identities
-    u_max = S.C["u_max"]
-    tau_ctl = ca.fmin(ca.fmax(ctl["tau"], -u_max), u_max)
+    tau_ctl = saturated(S.C, ctl["tau"])
     tau = (1 - w_hold) * tau_ctl + w_hold * u_hold
     road = S.road
     if not rigid:

@@ -195,3 +195,11 @@ def initial_compensator_state(C, ctl: dict):
     returns SX (m,).  Shared by ``cl_init`` and the exported controller (one formula).
     """
     return -ca.solve(C["F2"], ctl["ed"] + ca.mtimes(C["F1"], ctl["e"]))
+
+
+def saturated(C, tau):
+    """The controller's torque after the actuator saturation ``|u| <= u_max``
+    (controller.saturation; ``u_max = inf``, off, makes both clips exact identities), SX
+    (nslow,).  Shared by the closed loop and the exported controller (one formula)."""
+    u_max = C["u_max"]
+    return ca.fmin(ca.fmax(tau, -u_max), u_max)

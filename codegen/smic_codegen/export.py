@@ -25,7 +25,7 @@ import casadi as ca
 from . import __version__
 from .closed_loop import INPUT_NAMES, Symbols, closed_loop
 from .contact import contact, generalized_contact_force
-from .controller import control_law, initial_compensator_state
+from .controller import control_law, initial_compensator_state, saturated
 from .description import ModelDescription
 from .emit import _generate_c, _renamed
 from .terms import ModelTerms, cse_function
@@ -55,7 +55,7 @@ def controller_functions(d: ModelDescription, nominal: bool = False
 
     ``ctrl_law(q (nq), qd (nv), f_contact (dim_ee), z (2m), ref (4m), road (3ny), pm, pc)
     -> u (nslow), zdot (2m), s (m), e (m)``: the commanded generalized force of
-    :func:`~smic_codegen.controller.control_law`, the rates of ``z = [Z_c, I_s]``, the sliding
+    :func:`~smic_codegen.controller.control_law` after the actuator saturation, the rates of ``z = [Z_c, I_s]``, the sliding
     variable and the task error.  ``ctrl_init(q, qd, f_contact, ref, road, pm, pc) -> z0 (2m)``:
     ``[Z_c(0), 0]`` with ``s_c(0) = 0``.  ``f_contact`` is the measured force the robot exerts on
     the environment (world) [N]; its generalized force uses the controller's model ``pm``.
@@ -77,7 +77,8 @@ def controller_functions(d: ModelDescription, nominal: bool = False
     Qc = generalized_contact_force(terms.f_Jcv(q, pm), f_env)
     ctl = control_law(terms, S, q, v, z[:m], z[m:], f_env, Qc, nominal)
     law = cse_function("ctrl_law", [q, v, f_env, z, S.ref, S.road, pm, S.pc],
-                       [ctl["tau"], ca.vertcat(ctl["Zc_dot"], ctl["Is_dot"]), ctl["s"],
+                       [saturated(S.C, ctl["tau"]), ca.vertcat(ctl["Zc_dot"], ctl["Is_dot"]),
+                        ctl["s"],
                         ctl["e"]], LAW_INPUTS, LAW_OUTPUTS)
     # Z_c(0) as smic's cl_init computes it: always the general law on S.pm
     Qc0 = generalized_contact_force(terms.f_Jcv(q, S.pm), f_env)
@@ -125,10 +126,13 @@ def unused_parameters(law: ca.Function, manifest: dict) -> list[str]:
 
 
 def _num(x: float) -> str:
-    """A double literal that reads back to exactly ``x`` (repr is the shortest round trip)."""
+    """A double literal that reads back to exactly ``x`` (repr is the shortest round trip;
+    infinities as C99's ``HUGE_VAL``, which needs ``<math.h>``)."""
     x = float(x)
-    if x != x or x in (float("inf"), float("-inf")):
+    if x != x:
         raise ValueError(f"cannot export the non-finite value {x}")
+    if x in (float("inf"), float("-inf")):  # e.g. u_max of a saturation that is off
+        return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
     return repr(x)
 
 

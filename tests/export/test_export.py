@@ -44,9 +44,15 @@ def _inputs(model, result):
     return [result.channels.index(a["channel"]) for a in model.roles["actuated"]]
 
 
-@pytest.mark.parametrize("target", WALLS, ids=["model1", "model2", "arm3"])
-def test_harness_reproduces_simulate_bit_for_bit(tmp_path, target):
-    cfg = _config(target)
+# model 1 once more with the actuator saturation binding (about 1 % of the samples at the limit)
+SATURATED = {"controller.saturation": {"theta1": 3.9}}
+
+
+@pytest.mark.parametrize("target, extra", [(WALLS[0], None), (WALLS[1], None), (WALLS[2], None),
+                                           (WALLS[0], SATURATED)],
+                         ids=["model1", "model2", "arm3", "model1-saturated"])
+def test_harness_reproduces_simulate_bit_for_bit(tmp_path, target, extra):
+    cfg = _config(target, extra)
     exp = smic.export_controller(cfg, tmp_path / "ctrl", harness=True)
     subprocess.run(["make", "-s", "-C", str(exp.directory), "harness"], check=True)
     out = tmp_path / "run.bin"
@@ -61,6 +67,8 @@ def test_harness_reproduces_simulate_bit_for_bit(tmp_path, target):
     np.testing.assert_array_equal(_bits(u), _bits(r.data[:, _inputs(model, r)]))
     # the wall is reached: the comparison covers the contact phase, not only free motion
     assert np.max(r["f.contact"]) > 0.5 * float(np.max(np.abs(cfg.task.F_d)))
+    if extra:  # and the saturation acts
+        assert np.any(np.abs(r["u.theta1"]) == SATURATED["controller.saturation"]["theta1"])
 
 
 @pytest.fixture(scope="module")
