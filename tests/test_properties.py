@@ -213,7 +213,8 @@ def invalid_fields(base):
         ("sim.control_period", _below(0.0, False)),
         ("sim.min_dls_ratio", st.one_of(_below(0.0, False), st.floats(1.0, 1e6), _NON_FINITE)),
         ("environment.surface.name",
-         st.text(max_size=6).filter(lambda t: t not in model.contact_surfaces)),
+         # "" is the default: no named surface (the config places it by normal, or not at all)
+         st.text(min_size=1, max_size=6).filter(lambda t: t not in model.contact_surfaces)),
         ("sim.integrator", _bad_choice(["rk4", "heun", "semi_implicit_euler"])),
         ("sim.plant", _bad_choice(["flexible", "rigid"])),
         ("sim.start", _bad_choice(["equilibrium", "given"])),
