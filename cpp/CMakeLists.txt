@@ -11,6 +11,21 @@ add_dependencies(smic_core smic_codegen)
 pybind11_add_module(_core MODULE bindings/module.cpp bindings/bind_options.cpp bindings/bind_batch.cpp)
 target_link_libraries(_core PRIVATE smic_core)
 target_compile_definitions(_core PRIVATE SMIC_VERSION="${SKBUILD_PROJECT_VERSION}")
+# provenance of the runs (summary.json, reports: smic.result.provenance): this build's compilers
+# and flags; the generated C of the built-ins adds codegen/CMakeLists.txt's per-file options
+string(TOUPPER "${CMAKE_BUILD_TYPE}" _smic_build_type)
+string(STRIP "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_smic_build_type}}" _smic_cxx_flags)
+string(STRIP "${CMAKE_C_FLAGS} ${CMAKE_C_FLAGS_${_smic_build_type}}" _smic_c_flags)
+if(SMIC_NATIVE)
+  string(APPEND _smic_cxx_flags " -march=native")
+  string(APPEND _smic_c_flags " -march=native")
+endif()
+target_compile_definitions(_core PRIVATE
+  SMIC_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
+  SMIC_CXX_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"
+  SMIC_CXX_FLAGS="${_smic_cxx_flags}"
+  SMIC_C_COMPILER="${CMAKE_C_COMPILER_ID} ${CMAKE_C_COMPILER_VERSION}"
+  SMIC_C_FLAGS="${_smic_c_flags}")
 install(TARGETS _core DESTINATION smic)
 install(DIRECTORY "${SMIC_GEN_DIR}/" DESTINATION smic/manifests FILES_MATCHING PATTERN "manifest.json")
 

@@ -110,6 +110,15 @@ PYBIND11_MODULE(_core, m) {
         "Names of the registered models: the built-ins, then runtime models in load order.");
   m.def("is_builtin_model", &smic::is_builtin_model, py::arg("name"));
   m.attr("MODEL_ABI_VERSION") = SMIC_MODEL_ABI_VERSION;
+  {  // provenance: how this core and the built-in models' generated C were compiled
+    py::dict info;
+    info["build_type"] = SMIC_BUILD_TYPE;
+    info["cxx_compiler"] = SMIC_CXX_COMPILER;
+    info["cxx_flags"] = SMIC_CXX_FLAGS;
+    info["c_compiler"] = SMIC_C_COMPILER;
+    info["c_flags"] = SMIC_C_FLAGS;
+    m.attr("BUILD_INFO") = info;
+  }
   py::class_<smic::Model>(m, "Model", "A registered model (immutable, shared).")
       .def_readonly("name", &smic::Model::name)
       .def_readonly("library", &smic::Model::library,

@@ -4,12 +4,63 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 from ._jsonutil import json_default as _json_default
+
+
+class UsageError(Exception):
+    """A command line that cannot run as given: ``smic: error: <message>``, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one error format for the command and every subcommand: the usage, then
+    ``smic: error: <subcommand>: <message>`` (argparse would write ``smic run: error:``)."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        sub = self.prog.split(" ", 1)[1] + ": " if " " in self.prog else ""
+        self.exit(2, f"smic: error: {sub}{message}\n")
+
+
+def _output_dir(path: str, option: str = "--out") -> Path:
+    """Create the output directory ``path``; a file in the way or an uncreatable path is a
+    :class:`UsageError` naming the option, the path and the reason."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{option} {path}: is an existing file, not a directory; give a "
+                         "directory (it is created if missing)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"{option} {path}: cannot create the directory "
+                         f"({exc.strerror or exc}{': ' + exc.filename if exc.filename else ''})"
+                         ) from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise UsageError(f"{option} {path}: the directory is not writable")
+    return out
+
+
+@contextlib.contextmanager
+def _one_line_warnings():
+    """Show warnings as ``smic: warning: <Category>: <message>`` (no source path or line)."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())  # one line, whatever the message's wrapping
+        print(f"smic: warning: {category.__name__}: {text}", file=file or sys.stderr)
+
+    saved = warnings.showwarning
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = saved
 
 
 def _parse_value(text: str):
@@ -17,7 +68,7 @@ def _parse_value(text: str):
     from ._toml import tomllib
 
     if "\n" in text or "\r" in text:
-        raise SystemExit(f"--set value {text!r}: must be a single line")
+        raise UsageError(f"--set value {text!r}: must be a single line")
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
@@ -85,14 +136,13 @@ def cmd_run(args) -> int:
     overrides = {}
     for item in args.set or []:
         if "=" not in item:
-            raise SystemExit(f"--set {item!r}: expected PATH=VALUE, e.g. controller.k_s=[20, 20]")
+            raise UsageError(f"--set {item!r}: expected PATH=VALUE, e.g. controller.k_s=[20, 20]")
         k, v = item.split("=", 1)
         overrides[k.strip()] = _parse_value(v.strip())
     if overrides:
         cfg = cfg.replace(overrides)
     draw = load_plugin("figures", cfg.figures, "figures") if cfg.figures else plot_run
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _output_dir(args.out)
     t0 = time.perf_counter()
     r = simulate(cfg, on_error="return")
     wall = time.perf_counter() - t0
@@ -106,6 +156,7 @@ def cmd_run(args) -> int:
     report = {"scenario": cfg.name, "model": cfg.model, "success": r.success,
               "status": r.status, "message": r.message, "wall_time_s": wall,
               "t_end": float(r.time[-1]) if len(r.time) else None,
+              "provenance": r.provenance,
               "meta": {k: v for k, v in r.meta.items()}}
     crit = []
     if r.success:
@@ -137,6 +188,18 @@ def cmd_run(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    try:
+        return _sweep(args)
+    except ImportError as exc:  # the sweep extras are imported at first use
+        missing = exc.name or getattr(exc.__cause__, "name", None)
+        if missing is None or missing.split(".")[0] in ("smic", "smic_codegen"):
+            raise
+        raise UsageError(f"smic sweep needs the sweep extras (module {missing!r} is not "
+                         "installed): pip install 'smic[sweep]' (from a clone: "
+                         "pip install '.[sweep]')") from None
+
+
+def _sweep(args) -> int:
     import shutil
 
     from .config import to_toml
@@ -150,14 +213,14 @@ def cmd_sweep(args) -> int:
         kw["backend"] = args.backend
     if args.no_progress:
         kw["progress"] = False
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _output_dir(args.out)
     client = None
     if kw.get("backend") == "dask":
         try:
             from distributed import Client
         except ImportError:
-            raise SystemExit("smic sweep: backend 'dask' needs pip install 'smic[distributed]'")
+            raise UsageError("smic sweep: backend 'dask' needs the distributed extras: "
+                             "pip install 'smic[distributed]'") from None
         client = Client(scheduler) if scheduler else Client(processes=True)
         kw["client"] = client
     try:
@@ -225,6 +288,11 @@ def cmd_cache(args) -> int:
             print(f"  {e.name:20s} {e.key[:16]}  {e.size_bytes / 1e6:7.2f} MB  built {e.created} "
                   f"in {t}  {'ok' if e.ok else 'CORRUPTED (rebuilt on next use)'}")
         return 0
+    if args.model is not None:
+        cached = sorted({e.name for e in cache_entries(root)})
+        if args.model not in cached:
+            raise UsageError(f"smic cache clear --model {args.model}: no build of that model in "
+                             f"{root}; cached models: {', '.join(cached) or 'none'}")
     n = clear_cache(args.model, root)
     print(f"smic cache clear: removed {n} build(s)"
           + (f" of {args.model}" if args.model else "") + f" from {root}")
@@ -234,7 +302,13 @@ def cmd_cache(args) -> int:
 def cmd_reproduce(args) -> int:
     from .paper.reproduce import run
 
-    rep = run(args.out, quick=args.quick, animate=args.animate)
+    out = _output_dir(args.out)
+    t0 = time.perf_counter()
+
+    def stage(message: str) -> None:  # one line per stage: the full run takes about a minute
+        print(f"smic reproduce [{time.perf_counter() - t0:5.1f} s] {message}", flush=True)
+
+    rep = run(out, quick=args.quick, animate=args.animate, progress=stage)
     hard_fail = [r for s in rep["sections"] for r in s["rows"] if r["hard"] and not r["passed"]]
     n = sum(len(s["rows"]) for s in rep["sections"])
     print(f"smic reproduce: {n} claims checked, {len(hard_fail)} HARD not met; "
@@ -245,11 +319,13 @@ def cmd_reproduce(args) -> int:
     return 0 if not hard_fail else 1
 
 
-def main(argv=None) -> int:
-    from .exceptions import ConfigError, SmicError
+def build_parser() -> argparse.ArgumentParser:
+    """The ``smic`` argument parser (the reference site documents the CLI from it)."""
+    from ._version import __version__
 
-    ap = argparse.ArgumentParser(prog="smic", description="Sliding mode impedance control of "
+    ap = _Parser(prog="smic", description="Sliding mode impedance control of "
                                  "flexible-base mobile manipulators")
+    ap.add_argument("--version", action="version", version=f"smic {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list models and scenarios").set_defaults(fn=cmd_list)
     pr = sub.add_parser("run", help="run a scenario or a TOML config; write figures and summary")
@@ -293,10 +369,19 @@ def main(argv=None) -> int:
     pp.add_argument("--quick", action="store_true", help="shorter scans (the tests use this)")
     pp.add_argument("--animate", action="store_true", help="also write a GIF of model 1")
     pp.set_defaults(fn=cmd_reproduce)
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    """Run the ``smic`` command line; return the exit status (0 ok, 1 a HARD criterion not
+    met, 2 a usage, config or run error)."""
+    from .exceptions import ConfigError, SmicError
+
+    args = build_parser().parse_args(argv)
     try:
-        return args.fn(args)
-    except (ConfigError, SmicError) as exc:
+        with _one_line_warnings():
+            return args.fn(args)
+    except (ConfigError, SmicError, UsageError) as exc:
         print(f"smic: error: {exc}", file=sys.stderr)
         return 2
 

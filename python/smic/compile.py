@@ -22,6 +22,7 @@ atomic rename, so concurrent processes compiling the same model build it once an
 
 from __future__ import annotations
 
+import dataclasses
 import fcntl
 import functools
 import hashlib
@@ -144,9 +145,33 @@ def _as_spec(spec):
                                   "model description, a dict or a smic.ModelSpec)")
             return ModelSpec.from_toml(path).flattened()
     except SpecError as exc:
+        run_keys = _config_only_keys(spec)
+        if run_keys:  # a run config handed over as a model description: say so
+            raise ConfigError(f"{_where(spec)}: this is a run config ({', '.join(run_keys)}), "
+                              "not a model description; use `smic run` (smic.load_config) on "
+                              "it, or give smic compile the file its model_file names") from None
         raise ConfigError(str(exc)) from exc
     raise ConfigError(f"model spec: expected a smic.ModelSpec, a dict or the path of a TOML "
                       f"description, got {type(spec).__name__}")
+
+
+def _where(spec) -> str:
+    return str(spec) if isinstance(spec, (str, os.PathLike)) else "model spec"
+
+
+def _config_only_keys(spec) -> list[str]:
+    """The top-level keys of ``spec`` (a dict or a TOML file) that only a run config has."""
+    from smic_codegen.spec import ModelSpec, SpecError
+    from smic_codegen.spec_io import read_toml
+
+    from .config import DOCUMENT_KEYS, SECTIONS, TOP_LEVEL
+
+    try:
+        d = dict(spec) if isinstance(spec, Mapping) else read_toml(Path(spec))[0]
+    except SpecError:  # unreadable: the SpecError that brought us here says why
+        return []
+    description = {f.name for f in dataclasses.fields(ModelSpec)}
+    return [k for k in d if k in {*DOCUMENT_KEYS, *TOP_LEVEL, *SECTIONS} - description]
 
 
 def build_key(spec) -> tuple[str, dict]:

@@ -13,7 +13,8 @@ from typing import Mapping
 
 from ._toml import tomllib
 from .compile import compile_model
-from .config import Config
+from .config import DOCUMENT_KEYS, SECTIONS, TOP_LEVEL, Config
+from .config.values import _check_keys
 from .exceptions import ConfigError
 from .scenarios import scenario
 
@@ -35,7 +36,26 @@ def load_config(path) -> Config:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the config file ({exc.strerror or exc})") from None
+    described = _model_description_keys(raw)
+    if described:  # a model description handed over as a config: say so instead of "unknown key"
+        keys = ", ".join(described[:3]) + (", ..." if len(described) > 3 else "")
+        raise ConfigError(f"{path}: this is a model description ({keys}), not a run config; use "
+                          f"`smic compile {path}` (smic.compile_model) or name it in a config: "
+                          f'model_file = "{Path(path).name}"')
     return config_from_document(raw, path, base_dir=Path(path).parent)
+
+
+def _model_description_keys(raw: Mapping) -> list[str]:
+    """The keys of ``raw`` that only a model description has, if it has no config-only key."""
+    import dataclasses
+
+    from smic_codegen.spec import ModelSpec
+
+    config_keys = {*DOCUMENT_KEYS, *TOP_LEVEL, *SECTIONS}
+    description_keys = {f.name for f in dataclasses.fields(ModelSpec)}
+    if any(k in config_keys - description_keys for k in raw):
+        return []
+    return [k for k in raw if k in description_keys - config_keys]
 
 
 def config_from_document(raw: dict, where="config", base_dir=None) -> Config:
@@ -49,6 +69,9 @@ def config_from_document(raw: dict, where="config", base_dir=None) -> Config:
     ``raw`` loses its ``scenario``, ``gains`` and ``model_file`` keys; ``where`` names the
     source in errors.
     """
+    # the document keys are resolved here, so they join the did-you-mean list here
+    _check_keys("config", raw,
+                [*DOCUMENT_KEYS, *TOP_LEVEL, *SECTIONS])
     model_file = raw.pop("model_file", None)
     if model_file is not None:
         if not isinstance(model_file, str):

@@ -9,6 +9,64 @@ import numpy as np
 from . import _core
 
 
+def provenance(model, cfg) -> dict:
+    """Where the numbers of a run of ``cfg`` on ``model`` come from (``summary.json``, reports).
+
+    Parameters
+    ----------
+    model : smic.Model
+        The model of the run (built in or compiled by :func:`smic.compile_model`).
+    cfg : smic.Config
+        The run's configuration.
+
+    Returns
+    -------
+    dict
+        ``smic_version``, ``casadi_version`` (the CasADi that generated the model's code),
+        ``numpy_version``, ``python_version``, ``platform``; ``model``, ``model_hash`` (the
+        manifest's content hash); ``core_compiler`` and ``core_flags`` (the C++ core),
+        ``model_compiler`` and ``model_flags`` (the model's generated C: the build's for a
+        built-in, the cache entry's for a user model); ``integrator``, ``step_s`` (``sim.dt``,
+        the integration step [s]), ``record_every``, ``sample_interval_s`` (the spacing of the
+        recorded samples, ``step_s * record_every`` [s]), ``control_period_s`` (0: the control
+        law at every stage) and ``t_final_s``.
+    """
+    import json
+    import platform
+    from pathlib import Path
+
+    from ._version import __version__
+    from .compile import C_FLAGS
+
+    build = _core.BUILD_INFO
+    if model.library:  # a user model: its cache entry records the compile
+        record = json.loads((Path(model.library).parent / "build.json").read_text())
+        model_compiler = record["record"]["compiler"]
+        model_flags = " ".join(record["command"][1:])
+    else:  # the build's C flags, then the generated files' own (codegen/CMakeLists.txt)
+        model_compiler = build["c_compiler"]
+        model_flags = " ".join([build["c_flags"], *C_FLAGS]).strip()
+    return {
+        "smic_version": __version__,
+        "casadi_version": model.manifest["versions"]["casadi"],
+        "numpy_version": np.__version__,
+        "python_version": platform.python_version(),
+        "platform": f"{platform.system()} {platform.machine()}",
+        "model": model.name,
+        "model_hash": model.content_hash,
+        "core_compiler": build["cxx_compiler"],
+        "core_flags": build["cxx_flags"],
+        "model_compiler": model_compiler,
+        "model_flags": model_flags,
+        "integrator": cfg.sim.integrator,
+        "step_s": cfg.sim.dt,
+        "record_every": cfg.sim.record_every,
+        "sample_interval_s": cfg.sim.dt * cfg.sim.record_every,
+        "control_period_s": cfg.sim.control_period,
+        "t_final_s": cfg.sim.t_final,
+    }
+
+
 class SimResult:
     """The result of one run.
 
@@ -91,6 +149,14 @@ class SimResult:
         meta = dict(meta, smic_version=__version__)
         return cls(out["time"], out["data"], names, model.channel_units, ok, out["status_name"],
                    msg, cfg, meta, fail)
+
+    @property
+    def provenance(self) -> dict:
+        """Versions, compilers and flags, the model hash and the step and sample interval of
+        this run (see :func:`provenance`)."""
+        from .models import get_model
+
+        return provenance(get_model(self.config.model), self.config)
 
     # -- access -----------------------------------------------------------------------------
     def __getitem__(self, name: str) -> np.ndarray:

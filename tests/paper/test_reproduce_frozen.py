@@ -20,10 +20,25 @@ FROZEN = json.loads((Path(__file__).parent / "data" / "reproduce_frozen.json").r
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
+def reproduced(tmp_path_factory):
+    """The report of one full run and the progress lines it reported on the way."""
     from smic.paper.reproduce import run
 
-    return run(tmp_path_factory.mktemp("reproduce"))
+    lines = []
+    return run(tmp_path_factory.mktemp("reproduce"), progress=lines.append), lines
+
+
+@pytest.fixture(scope="module")
+def report(reproduced):
+    return reproduced[0]
+
+
+def test_progress_is_reported_for_every_section(reproduced):
+    # `smic reproduce` prints these: one line per section, as it completes, with its count
+    report, lines = reproduced
+    assert len(lines) == len(report["sections"])
+    for line, sec in zip(lines, report["sections"]):
+        assert line.startswith(f"{sec['section']}: {len(sec['rows'])} claims")
 
 
 def _rows(report):

@@ -14,13 +14,13 @@ Reading documents (base scenarios, model files) is :mod:`smic.documents`, one la
 from smic_codegen.spec import toml_string
 
 from ..exceptions import ConfigError
-from .paths import SECTIONS, TOP_LEVEL
+from .paths import DOCUMENT_KEYS, SECTIONS, TOP_LEVEL
 from .sections import (MAX_RECORD_BYTES, MAX_STATE_BOUND, MAX_STEPS, Config, ControllerConfig,
                        EnvironmentConfig, ReferenceRow, RoadConfig, SimConfig, SurfaceConfig,
                        TaskConfig, check_inertia)
 from .toml import to_toml
 
-__all__ = ["Config", "ConfigError", "ControllerConfig", "EnvironmentConfig", "ReferenceRow",
-           "RoadConfig", "SECTIONS", "SimConfig", "SurfaceConfig", "TaskConfig", "TOP_LEVEL",
+__all__ = ["Config", "ConfigError", "ControllerConfig", "DOCUMENT_KEYS", "EnvironmentConfig",
+           "ReferenceRow", "RoadConfig", "SECTIONS", "SimConfig", "SurfaceConfig", "TaskConfig", "TOP_LEVEL",
            "check_inertia", "to_toml", "toml_string", "MAX_RECORD_BYTES", "MAX_STATE_BOUND",
            "MAX_STEPS"]

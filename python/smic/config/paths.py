@@ -11,6 +11,9 @@ from .values import _suggest
 SECTIONS = ("plant", "controller", "task", "environment", "sim", "analysis")
 #: the top-level keys a config document may hold besides the sections
 TOP_LEVEL = ("model", "name", "figures", "criteria")
+#: the keys of a config document that :mod:`smic.documents` resolves before validation (a base
+#: scenario and its gain set, a user model's description)
+DOCUMENT_KEYS = ("scenario", "gains", "model_file")
 
 
 def _set_path(d: dict, path: str, value) -> None:

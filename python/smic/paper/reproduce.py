@@ -167,10 +167,12 @@ def _fmt(x):
     return f"{x:.4g}"
 
 
-def run(out, *, quick: bool = False, animate: bool = False) -> dict:
+def run(out, *, quick: bool = False, animate: bool = False, progress=None) -> dict:
     """Run everything and write figures and the report into ``out``; return the report dict.
 
     ``quick`` shortens the scans (used by the tests); the full scans are the default.
+    ``progress``, if given, is called with one line of text after each stage (``smic
+    reproduce`` prints them).
     """
     from .._version import __version__
     from ..models import get_model
@@ -186,6 +188,9 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
 
     def add(section, crits):
         sections.append((section, crits))
+        if progress is not None:
+            failed = sum(1 for c in crits if c.hard and not c.passed)
+            progress(f"{section}: {len(crits)} claims, {failed} HARD not met")
 
     # --- the paper's scenarios -------------------------------------------------------------
     results = {}
@@ -194,7 +199,7 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
         results[name] = r
         add(f"{name} (docs/method.md §2.7)", metrics.model1_metrics(r))
         figures += figures_model1.plot_model1(r, out)
-        runs_meta[name] = dict(r.meta)
+        runs_meta[name] = dict(r.meta, provenance=r.provenance)
     add("model 1, both cases", metrics.cross_case_metrics(results["model1-wall"],
                                                           results["model1-roof"]))
     try:
@@ -203,7 +208,8 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
         metrics_model2 = figures_model2 = None
     for name in ("model2-wall", "model2-wall-paper-literal"):
         r = simulate(scenario(name), on_error="return")
-        runs_meta[name] = dict(r.meta, success=r.success, message=r.message)
+        runs_meta[name] = dict(r.meta, success=r.success, message=r.message,
+                               provenance=r.provenance)
         if metrics_model2 is not None:
             crit = metrics_model2.model2_metrics(r)
             if name.endswith("paper-literal"):  # only its model properties are asserted (§3.6)
@@ -232,13 +238,19 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
     add("study 5: sliding surface = target impedance", [c for f in fits for c in f["criteria"]])
     if animate:
         figures.append(animate_model1(results["model1-wall"], out / "model1_wall.gif"))
+        if progress is not None:
+            progress(f"animation: {figures[-1].name}")
 
     # --- report ----------------------------------------------------------------------------
     m1 = get_model("model1")
+    build = results["model1-wall"].provenance  # versions, compilers and flags of every run
     report = {
         "provenance": {
             "smic": __version__,
             "casadi": m1.manifest["versions"]["casadi"],
+            "numpy": build["numpy_version"],
+            "core_compiler": build["core_compiler"], "core_flags": build["core_flags"],
+            "model_compiler": build["model_compiler"], "model_flags": build["model_flags"],
             "codegen_hash": {name: get_model(name).content_hash for name in ("model1", "model2")},
             "python": platform.python_version(),
             "machine": platform.machine(),
@@ -273,9 +285,12 @@ def dataclass_replace(c, **kw):
 def _markdown(report, sections) -> str:
     prov = report["provenance"]
     lines = ["# smic reproduce: the paper's claims, measured", "",
-             f"smic {prov['smic']}, CasADi {prov['casadi']}, codegen hashes "
+             f"smic {prov['smic']}, CasADi {prov['casadi']}, NumPy {prov['numpy']}, codegen hashes "
              + ", ".join(f"{k} `{v[:12]}`" for k, v in prov["codegen_hash"].items())
-             + f"; wall time {prov['wall_time_s']:.1f} s.", "",
+             + f"; core {prov['core_compiler']} `{prov['core_flags']}`, generated C "
+             f"{prov['model_compiler']} `{prov['model_flags']}`; wall time "
+             f"{prov['wall_time_s']:.1f} s. Each run's step (`step_s`) and sample interval "
+             "(`sample_interval_s`): `report.json`, runs.<name>.provenance.", "",
              "Each row: the claim (the paper's statement, or a physics check of docs/method.md), the "
              "measured value, the tolerance, HARD (must pass) or SOFT (reported), and the result. "
              "Every parameter and gain of every run is in `report.json` (provenance.configs and "
