@@ -106,7 +106,17 @@ class ReferenceRow:
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """Desired task trajectory (one row per task coordinate) and desired contact force."""
+    """Desired task trajectory (one row per task coordinate) and desired contact force.
+
+    Attributes
+    ----------
+    reference : list of tables (m,)
+        One :class:`ReferenceRow` per task row, in the model's task-row order.
+    F_d : vector (m,)
+        Desired contact force in task coordinates [N] (a number: every row).
+    secondary : list of str
+        Task rows resolved in the null space of the others (at least one stays primary).
+    """
 
     reference: tuple
     F_d: tuple
@@ -155,6 +165,25 @@ class SurfaceConfig:
     space instead of pressing into a default plane.  A run that would start with the end
     effector inside an enabled surface is a :class:`~smic.ConfigError` (see
     :func:`smic.prepare`) unless ``initial_penetration = true`` asks for it.
+
+    Attributes
+    ----------
+    normal : vector (end-effector axes,)
+        Outward normal of the plane, normalised on load; giving it places the surface.
+    offset : float
+        Plane offset ``n . p = offset`` [m].
+    origin : "absolute" | "initial"
+        ``offset`` in the world, or from the end effector's ``n . p_e`` at t = 0.
+    stiffness : float
+        Contact stiffness of the compliant surface [N/m].
+    damping : float
+        Contact damping [N*s/m] (acts only while in contact).
+    enabled : bool
+        Default: true where the surface is placed (``name`` or ``normal``), else false.
+    initial_penetration : bool
+        Allow a run that starts with the end effector inside the surface.
+    name : str
+        A contact surface of the model's description; its values fill the keys not given.
     """
 
     normal: tuple = (1.0, 0.0)
@@ -212,7 +241,19 @@ class SurfaceConfig:
 
 @dataclass(frozen=True)
 class RoadConfig:
-    """Road input u_r(t) on every flexible coordinate (zero in every paper scenario)."""
+    """Road input u_r(t) on every flexible coordinate (zero in every paper scenario).
+
+    Attributes
+    ----------
+    kind : "none" | "step" | "sine"
+        Shape of the road displacement.
+    amplitude : float
+        Step height or sine amplitude [m].
+    t0 : float
+        Start time of the input [s].
+    frequency : float
+        Sine frequency [Hz].
+    """
 
     kind: str = "none"  # "none" | "step" | "sine"
     amplitude: float = 0.0
@@ -232,6 +273,16 @@ class RoadConfig:
 
 @dataclass(frozen=True)
 class EnvironmentConfig:
+    """The robot's surroundings.
+
+    Attributes
+    ----------
+    surface : table
+        The contact surface (:class:`SurfaceConfig`).
+    road : table
+        The road input (:class:`RoadConfig`).
+    """
+
     surface: SurfaceConfig
     road: RoadConfig
 

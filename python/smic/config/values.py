@@ -3,6 +3,8 @@ what is allowed in the :class:`~smic.ConfigError` it raises."""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import difflib
 import math
 from typing import Mapping
@@ -10,6 +12,33 @@ from typing import Mapping
 import numpy as np
 
 from ..exceptions import ConfigError
+
+
+#: while :func:`recording` is active: the list every checker appends ``(path, value, rule)`` to,
+#: so the configuration reference is derived from the checks themselves (smic.config.reference)
+_RECORD: contextvars.ContextVar = contextvars.ContextVar("smic_config_record", default=None)
+
+
+@contextlib.contextmanager
+def recording():
+    """Collect ``(path, value, rule)`` of every field the checkers validate in this context.
+
+    ``value`` is what the checker received (a section's default when the key is absent);
+    ``rule`` is a dict: ``kind`` ("number", "integer", "choice", "bool", "vector", "matrix")
+    and the checker's ``minimum``, ``strict``, ``maximum``, ``unit``, ``options``, ``matrix``.
+    """
+    rows: list = []
+    token = _RECORD.set(rows)
+    try:
+        yield rows
+    finally:
+        _RECORD.reset(token)
+
+
+def _note(path, value, kind, **rule) -> None:
+    rows = _RECORD.get()
+    if rows is not None:
+        rows.append((path, value, {"kind": kind, **rule}))
 
 
 def _suggest(key, options) -> str:
@@ -27,6 +56,7 @@ def _show(v, n=60) -> str:
 
 
 def _number(path, v, minimum=None, strict=False, maximum=None, unit=""):
+    _note(path, v, "number", minimum=minimum, strict=strict, maximum=maximum, unit=unit)
     if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
         raise ConfigError(f"{path} = {v!r}: expected a number{' [' + unit + ']' if unit else ''}")
     try:
@@ -44,6 +74,7 @@ def _number(path, v, minimum=None, strict=False, maximum=None, unit=""):
 
 
 def _integer(path, v, minimum=None, maximum=None):
+    _note(path, v, "integer", minimum=minimum, maximum=maximum)
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
         if isinstance(v, float) and v.is_integer():
             v = int(v)
@@ -58,6 +89,7 @@ def _integer(path, v, minimum=None, maximum=None):
 
 
 def _choice(path, v, options):
+    _note(path, v, "choice", options=tuple(options))
     if not isinstance(v, str) or v not in options:
         raise ConfigError(f"{path} = {v!r}: must be one of {', '.join(map(repr, options))}"
                           f"{_suggest(v, options)}")
@@ -65,6 +97,7 @@ def _choice(path, v, options):
 
 
 def _bool(path, v):
+    _note(path, v, "bool")
     if not isinstance(v, (bool, np.bool_)):
         raise ConfigError(f"{path} = {v!r}: expected true or false")
     return bool(v)
@@ -85,6 +118,7 @@ def _array(path, v):
 
 def _vector(path, v, n, minimum=None, strict=False):
     """Scalar (repeated) or length-n list -> tuple of n floats."""
+    _note(path, v, "vector", minimum=minimum, strict=strict)
     a = _array(path, v)
     if a.ndim == 0:
         a = np.full(n, float(a))
@@ -104,6 +138,7 @@ def _matrix(path, v, n, kind=None, cols=None):
     kind: None, "spd" (symmetric positive definite), "psd" (symmetric positive semidefinite),
     "invertible".
     """
+    _note(path, v, "matrix", matrix=kind)
     cols = n if cols is None else cols
     a = _array(path, v)
     if a.ndim == 0 and cols == n:
