@@ -141,6 +141,11 @@ def cmd_run(args) -> int:
         overrides[k.strip()] = _parse_value(v.strip())
     if overrides:
         cfg = cfg.replace(overrides)
+    from .design import resolve
+
+    cfg, design_report = resolve(cfg)  # controller.gains = "auto": smic.design
+    if design_report is not None:
+        print(design_report)
     draw = load_plugin("figures", cfg.figures, "figures") if cfg.figures else plot_run
     out = _output_dir(args.out)
     t0 = time.perf_counter()
@@ -158,6 +163,8 @@ def cmd_run(args) -> int:
               "t_end": float(r.time[-1]) if len(r.time) else None,
               "provenance": r.provenance,
               "meta": {k: v for k, v in r.meta.items()}}
+    if design_report is not None:
+        report["design"] = design_report.to_dict()
     crit = []
     if r.success:
         report["summary"] = s = analyze(r)
@@ -178,12 +185,25 @@ def cmd_run(args) -> int:
         print(format_table(crit))
     print(f"\nwrote {out}/: config.toml, trajectory.csv, summary.json"
           + (f", {len(report.get('figures', []))} figures" if report.get("figures") else ""))
+    if args.animate:
+        from .plotting.animate import animate
+
+        print(f"wrote {animate(out, exaggeration=args.exaggeration)}")
     if not r.success:
         return 2
     if args.strict and hard_failures(crit):
         print(f"smic run --strict: {len(hard_failures(crit))} HARD criteria not met: "
               + ", ".join(c.id for c in hard_failures(crit)), file=sys.stderr)
         return 1
+    return 0
+
+
+def cmd_animate(args) -> int:
+    from .plotting.animate import animate
+
+    path = animate(args.folder, args.out, exaggeration=args.exaggeration, frames=args.frames,
+                   png_frames=args.png)
+    print(f"smic animate: wrote {path}")
     return 0
 
 
@@ -338,7 +358,20 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--strict", action="store_true",
                     help="exit 1 if a HARD criterion of the config is not met")
     pr.add_argument("--no-figures", action="store_true", help="write no figures (faster)")
+    pr.add_argument("--animate", action="store_true",
+                    help="also write animation.gif (smic animate DIR)")
+    pr.add_argument("--exaggeration", type=float, default=20.0,
+                    help="scale of the flexible deflections in the animation (default 20)")
     pr.set_defaults(fn=cmd_run)
+    pa = sub.add_parser("animate", help="3-D animation of a run folder written by smic run")
+    pa.add_argument("folder", help="DIR of `smic run ... --out DIR`")
+    pa.add_argument("--out", default=None, help="output .gif (default DIR/animation.gif) or .mp4")
+    pa.add_argument("--exaggeration", type=float, default=20.0,
+                    help="scale of the flexible deflections (default 20; 1: true scale)")
+    pa.add_argument("--frames", type=int, default=80, help="number of frames (default 80)")
+    pa.add_argument("--png", type=int, action="append", default=[], metavar="I",
+                    help="also save frame I as DIR/frame_I.png (repeatable)")
+    pa.set_defaults(fn=cmd_animate)
     ps = sub.add_parser("sweep", help="run a parameter sweep (SWEEP.toml: base config + "
                         "[sweep] table); write Parquet and plots")
     ps.add_argument("target", help="SWEEP.toml (see docs/sweeps.md)")
