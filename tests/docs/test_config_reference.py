@@ -94,7 +94,7 @@ def test_the_lower_bound_is_where_validation_fails(row):
 def test_choices_are_the_checkers():
     cfg = Config.from_dict(BASE)
     for row in (r for r in SCALARS if r.allowed.startswith('"')):
-        options = re.findall(r'"([^"]+)"', row.allowed)
+        options = re.findall(r'"([^"]*)"', row.allowed)
         assert row.default in options
         for option in options:  # each listed option is accepted ...
             try:

@@ -12,8 +12,8 @@ Each Markdown file's blocks run in a fresh directory that holds what a clone shi
   smic again;
 * a block preceded by ``<!-- illustrative: why -->`` is not run (few, each with its reason:
   :data:`MAX_ILLUSTRATIVE`); every other fenced block must name its language, and only
-  ``python``, ``bash``, ``toml``, ``text`` and ``xml`` are allowed, so no runnable block hides
-  under another name.
+  ``python``, ``bash``, ``toml``, ``text`` and ``xml`` (and MyST directives such as
+  ``{toctree}``) are allowed, so no runnable block hides under another name.
 
 Cost: about 40 s (the README's main job with its figures, two 56-run sweeps, a Dask cluster).
 """
@@ -38,7 +38,7 @@ LANGUAGES = {"python", "bash", "toml", "text", "xml"}
 RUN = {"python", "bash"}
 #: the blocks that may be marked illustrative, over all files
 MAX_ILLUSTRATIVE = 3
-_FENCE = re.compile(r"^```(\S*)\s*$")
+_FENCE = re.compile(r"^```(\S*)(?:\s.*)?$")  # a MyST directive may take an argument
 _MARK = re.compile(r"^<!--\s*illustrative\s*:\s*(\S.*?)\s*-->\s*$")
 
 
@@ -81,7 +81,9 @@ FILES_WITH_CODE = sorted({b.path for b in ALL if b.language in RUN and not b.ill
 
 
 def test_every_block_names_an_allowed_language():
-    bad = [f"{b}: ```{b.language}" for b in ALL if b.language not in LANGUAGES]
+    # {toctree}, {include}: MyST directives of the reference site, not code
+    bad = [f"{b}: ```{b.language}" for b in ALL
+           if b.language not in LANGUAGES and not re.fullmatch(r"\{[a-z-]+\}", b.language)]
     assert not bad, "fenced blocks without an allowed language: " + ", ".join(bad)
 
 
