@@ -106,10 +106,17 @@ def _plot_tikhonov(res, out):
     d = res["data"]
     k = np.array(d["stiffness"])
     fig, ax = _figure(1, 2, (10, 3.8))
+    cases = list(dict.fromkeys(case for case, _ in d["series"]))
     for (case, start), s in d["series"].items():
         lab = f"{case}, {'on' if start == 'on' else 'off'} manifold"
-        ax[0, 0].loglog(k, s["pos"], "-o", label=f"{lab} (slope {s['slope_pos']:.2f})")
-        ax[0, 1].loglog(k, s["vel"], "-o", label=f"{lab} (slope {s['slope_vel']:.2f})")
+        # curves of different cases can coincide (off the manifold the initial layer
+        # dominates): colour and marker by case, line by start, hollow markers, so a curve
+        # on top of another leaves it visible
+        c = cases.index(case)
+        style = dict(color=f"C{2 * c}", marker="os^v"[c % 4], ms=8 - 3 * c, mfc="none",
+                     ls="-" if start == "on" else "--", lw=2.2 - 0.8 * c)
+        ax[0, 0].loglog(k, s["pos"], label=f"{lab} (slope {s['slope_pos']:.2f})", **style)
+        ax[0, 1].loglog(k, s["vel"], label=f"{lab} (slope {s['slope_vel']:.2f})", **style)
     for a, lab in ((ax[0, 0], "max |Theta_full - Theta_slow|"),
                    (ax[0, 1], "max |Thetadot_full - Thetadot_slow|")):
         a.loglog(k, 1e-1 * (k / k[0]) ** -1.0, "k:", lw=0.8, label="slope -1")
@@ -333,9 +340,17 @@ def animate_model1(r, path, fps=25):
         ax.axvline(wp, color="k", lw=2)
     else:
         ax.axhline(wp, color="k", lw=2)
+    from matplotlib.patches import Rectangle
+
+    # the vehicle rolls at a fixed height; the platform (the arm's base joint, at (x, y))
+    # rides on the vertical spring above it, so chassis, spring and platform stay joined
+    y_chassis = float(np.min(y)) - 0.12  # top of the chassis, below the lowest platform
+    chassis = ax.add_patch(Rectangle((0, y_chassis - 0.08), 0.3, 0.08, color="C1"))
+    platform = ax.add_patch(Rectangle((0, 0), 0.16, 0.03, color="C1", alpha=0.8))
+    (spring,) = ax.plot([], [], color="0.3", lw=1.2)
     (arm,) = ax.plot([], [], "-o", lw=3)
-    (veh,) = ax.plot([], [], "s", ms=14)
     txt = ax.text(0.02, 0.92, "", transform=ax.transAxes)
+    zig = np.array([0.0, 0.0, 0.04, -0.04, 0.04, -0.04, 0.04, -0.04, 0.0, 0.0])  # spring x
 
     def frame(k):
         i = idx[k]
@@ -343,9 +358,11 @@ def animate_model1(r, path, fps=25):
         j2 = (x[i] + P["L1"] * np.cos(t1[i]), y[i] + P["L1"] * np.sin(t1[i]))
         e = (j2[0] + P["L2"] * np.cos(t1[i] + t2[i]), j2[1] + P["L2"] * np.sin(t1[i] + t2[i]))
         arm.set_data([j1[0], j2[0], e[0]], [j1[1], j2[1], e[1]])
-        veh.set_data([x[i]], [-0.2])
+        chassis.set_x(x[i] - 0.15)
+        platform.set_xy((x[i] - 0.08, y[i] - 0.03))
+        spring.set_data(x[i] + zig, np.linspace(y_chassis, y[i] - 0.03, len(zig)))
         txt.set_text(f"t = {r.time[i]:.2f} s, F = {r['f.contact'][i]:.2f} N")
-        return arm, veh, txt
+        return arm, chassis, platform, spring, txt
 
     anim = FuncAnimation(fig, frame, frames=len(idx), blit=False)
     anim.save(path, writer=PillowWriter(fps=fps))
