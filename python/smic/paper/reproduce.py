@@ -107,10 +107,17 @@ def _plot_tikhonov(res, out):
     d = res["data"]
     k = np.array(d["stiffness"])
     fig, ax = _figure(1, 2, (10, 3.8))
+    cases = list(dict.fromkeys(case for case, _ in d["series"]))
     for (case, start), s in d["series"].items():
         lab = f"{case}, {'on' if start == 'on' else 'off'} manifold"
-        ax[0, 0].loglog(k, s["pos"], "-o", label=f"{lab} (slope {s['slope_pos']:.2f})")
-        ax[0, 1].loglog(k, s["vel"], "-o", label=f"{lab} (slope {s['slope_vel']:.2f})")
+        # curves of different cases can coincide (off the manifold the initial layer
+        # dominates): colour and marker by case, line by start, hollow markers, so a curve
+        # on top of another leaves it visible
+        c = cases.index(case)
+        style = dict(color=f"C{2 * c}", marker="os^v"[c % 4], ms=8 - 3 * c, mfc="none",
+                     ls="-" if start == "on" else "--", lw=2.2 - 0.8 * c)
+        ax[0, 0].loglog(k, s["pos"], label=f"{lab} (slope {s['slope_pos']:.2f})", **style)
+        ax[0, 1].loglog(k, s["vel"], label=f"{lab} (slope {s['slope_vel']:.2f})", **style)
     for a, lab in ((ax[0, 0], "max |Theta_full - Theta_slow|"),
                    (ax[0, 1], "max |Thetadot_full - Thetadot_slow|")):
         a.loglog(k, 1e-1 * (k / k[0]) ** -1.0, "k:", lw=0.8, label="slope -1")
@@ -168,10 +175,12 @@ def _fmt(x):
     return f"{x:.4g}"
 
 
-def run(out, *, quick: bool = False, animate: bool = False) -> dict:
+def run(out, *, quick: bool = False, animate: bool = False, progress=None) -> dict:
     """Run everything and write figures and the report into ``out``; return the report dict.
 
     ``quick`` shortens the scans (used by the tests); the full scans are the default.
+    ``progress``, if given, is called with one line of text after each stage (``smic
+    reproduce`` prints them).
     """
     from .._version import __version__
     from ..models import get_model
@@ -187,6 +196,9 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
 
     def add(section, crits):
         sections.append((section, crits))
+        if progress is not None:
+            failed = sum(1 for c in crits if c.hard and not c.passed)
+            progress(f"{section}: {len(crits)} claims, {failed} HARD not met")
 
     # --- the paper's scenarios -------------------------------------------------------------
     results = {}
@@ -195,7 +207,7 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
         results[name] = r
         add(f"{name} (docs/method.md §2.7)", metrics.model1_metrics(r))
         figures += figures_model1.plot_model1(r, out)
-        runs_meta[name] = dict(r.meta)
+        runs_meta[name] = dict(r.meta, provenance=r.provenance)
     add("model 1, both cases", metrics.cross_case_metrics(results["model1-wall"],
                                                           results["model1-roof"]))
     try:
@@ -204,7 +216,8 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
         metrics_model2 = figures_model2 = None
     for name in ("model2-wall", "model2-wall-paper-literal"):
         r = simulate(scenario(name), on_error="return")
-        runs_meta[name] = dict(r.meta, success=r.success, message=r.message)
+        runs_meta[name] = dict(r.meta, success=r.success, message=r.message,
+                               provenance=r.provenance)
         if metrics_model2 is not None:
             crit = metrics_model2.model2_metrics(r)
             if name.endswith("paper-literal"):  # only its model properties are asserted (§3.6)
@@ -233,13 +246,19 @@ def run(out, *, quick: bool = False, animate: bool = False) -> dict:
     add("study 5: sliding surface = target impedance", [c for f in fits for c in f["criteria"]])
     if animate:
         figures.append(animate_model1(results["model1-wall"], out / "model1_wall.gif"))
+        if progress is not None:
+            progress(f"animation: {figures[-1].name}")
 
     # --- report ----------------------------------------------------------------------------
     m1 = get_model("model1")
+    build = results["model1-wall"].provenance  # versions, compilers and flags of every run
     report = {
         "provenance": {
             "smic": __version__,
             "casadi": m1.manifest["versions"]["casadi"],
+            "numpy": build["numpy_version"],
+            "core_compiler": build["core_compiler"], "core_flags": build["core_flags"],
+            "model_compiler": build["model_compiler"], "model_flags": build["model_flags"],
             "codegen_hash": {name: get_model(name).content_hash for name in ("model1", "model2")},
             "python": platform.python_version(),
             "machine": platform.machine(),
@@ -274,9 +293,12 @@ def dataclass_replace(c, **kw):
 def _markdown(report, sections) -> str:
     prov = report["provenance"]
     lines = ["# smic reproduce: the paper's claims, measured", "",
-             f"smic {prov['smic']}, CasADi {prov['casadi']}, codegen hashes "
+             f"smic {prov['smic']}, CasADi {prov['casadi']}, NumPy {prov['numpy']}, codegen hashes "
              + ", ".join(f"{k} `{v[:12]}`" for k, v in prov["codegen_hash"].items())
-             + f"; wall time {prov['wall_time_s']:.1f} s.", "",
+             + f"; core {prov['core_compiler']} `{prov['core_flags']}`, generated C "
+             f"{prov['model_compiler']} `{prov['model_flags']}`; wall time "
+             f"{prov['wall_time_s']:.1f} s. Each run's step (`step_s`) and sample interval "
+             "(`sample_interval_s`): `report.json`, runs.<name>.provenance.", "",
              "Each row: the claim (the paper's statement, or a physics check of docs/method.md), the "
              "measured value, the tolerance, HARD (must pass) or SOFT (reported), and the result. "
              "Every parameter and gain of every run is in `report.json` (provenance.configs and "
@@ -320,9 +342,17 @@ def animate_model1(r, path, fps=25):
         ax.axvline(wp, color="k", lw=2)
     else:
         ax.axhline(wp, color="k", lw=2)
+    from matplotlib.patches import Rectangle
+
+    # the vehicle rolls at a fixed height; the platform (the arm's base joint, at (x, y))
+    # rides on the vertical spring above it, so chassis, spring and platform stay joined
+    y_chassis = float(np.min(y)) - 0.12  # top of the chassis, below the lowest platform
+    chassis = ax.add_patch(Rectangle((0, y_chassis - 0.08), 0.3, 0.08, color="C1"))
+    platform = ax.add_patch(Rectangle((0, 0), 0.16, 0.03, color="C1", alpha=0.8))
+    (spring,) = ax.plot([], [], color="0.3", lw=1.2)
     (arm,) = ax.plot([], [], "-o", lw=3)
-    (veh,) = ax.plot([], [], "s", ms=14)
     txt = ax.text(0.02, 0.92, "", transform=ax.transAxes)
+    zig = np.array([0.0, 0.0, 0.04, -0.04, 0.04, -0.04, 0.04, -0.04, 0.0, 0.0])  # spring x
 
     def frame(k):
         i = idx[k]
@@ -330,9 +360,11 @@ def animate_model1(r, path, fps=25):
         j2 = (x[i] + P["L1"] * np.cos(t1[i]), y[i] + P["L1"] * np.sin(t1[i]))
         e = (j2[0] + P["L2"] * np.cos(t1[i] + t2[i]), j2[1] + P["L2"] * np.sin(t1[i] + t2[i]))
         arm.set_data([j1[0], j2[0], e[0]], [j1[1], j2[1], e[1]])
-        veh.set_data([x[i]], [-0.2])
+        chassis.set_x(x[i] - 0.15)
+        platform.set_xy((x[i] - 0.08, y[i] - 0.03))
+        spring.set_data(x[i] + zig, np.linspace(y_chassis, y[i] - 0.03, len(zig)))
         txt.set_text(f"t = {r.time[i]:.2f} s, F = {r['f.contact'][i]:.2f} N")
-        return arm, veh, txt
+        return arm, chassis, platform, spring, txt
 
     anim = FuncAnimation(fig, frame, frames=len(idx), blit=False)
     anim.save(path, writer=PillowWriter(fps=fps))
