@@ -124,3 +124,22 @@ def test_smic_run_strict_exits_1_on_a_failed_hard_criterion(tmp_path):
     assert main(["run", str(doc), "--out", str(tmp_path / "b"), "--no-figures",
                  "--strict"]) == 1
     assert not list((tmp_path / "b").glob("*.png"))
+
+
+def test_a_provider_that_cannot_measure_the_run_gives_nan_rows():
+    """A provider that raises ValueError on a run (e.g. too few samples): its criteria fail with
+    NaN, nothing raises; a provider that measures is used as is."""
+    from smic import plugins
+
+    def failing(result):
+        raise ValueError("result must hold at least two samples")
+
+    plugins.register("metrics", "failing_test_ns", failing)
+    plugins.register("metrics", "constant_test_ns", lambda result: {"one": 1.0})
+    r = smic.simulate(smic.scenario("model1-wall"), {"sim.t_final": 0.01})
+    specs = criteria_from_list("criteria", [
+        {"id": "a", "metric": "failing_test_ns.anything", "op": "<=", "limit": 1.0},
+        {"id": "b", "metric": "constant_test_ns.one", "op": "<=", "limit": 1.0}])
+    a, b = evaluate_on(r, specs, metrics={})
+    assert math.isnan(a.measured) and not a.passed
+    assert b.measured == 1.0 and b.passed

@@ -204,6 +204,21 @@ def evaluate(specs: Sequence[CriterionSpec], metrics: Mapping[str, Any],
     return out
 
 
+class _Unmeasurable(dict):
+    """A provider's metrics where the provider could not measure the run: every key is NaN
+    (so its criteria fail, as a NaN measurement does), ``reason`` says why."""
+
+    def __init__(self, reason: str):
+        super().__init__()
+        self.reason = reason
+
+    def __contains__(self, key) -> bool:
+        return True
+
+    def __getitem__(self, key) -> float:
+        return math.nan
+
+
 def evaluate_on(result, specs: Sequence[CriterionSpec] | None = None,
                 metrics: Mapping[str, Any] | None = None) -> list[Criterion]:
     """Evaluate criteria (default: the run's own ``result.config.criteria``) on a result.
@@ -221,7 +236,11 @@ def evaluate_on(result, specs: Sequence[CriterionSpec] | None = None,
     def provider(ns):
         def get():
             if ns not in cache:
-                cache[ns] = _load_plugin("metrics", ns, "criteria.metric")(result)
+                fn = _load_plugin("metrics", ns, "criteria.metric")
+                try:
+                    cache[ns] = fn(result)
+                except ValueError as exc:  # e.g. too few samples: its criteria measure NaN
+                    cache[ns] = _Unmeasurable(f"{ns}: {exc}")
             return cache[ns]
         return get
 
