@@ -20,6 +20,7 @@ from .scenarios import list_scenarios, scenario
 from .simulate import prepare, simulate
 from .stability import StabilityWarning
 from .sweep import sweep  # noqa: E402  (needs pandas only when called)
+from .design import DesignWarning, design  # smic.design(cfg) -> (cfg, report), as documented
 from .analysis import analyze
 from .export import export_controller
 
@@ -35,7 +36,7 @@ def __getattr__(name):
 __all__ = [
     "CompileError", "LimitWarning", "ModelSpec", "analyze", "cache_dir", "cache_entries", "clear_cache", "compile_model",
     "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
-    "StabilityWarning",
+    "StabilityWarning", "DesignWarning", "design",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",
     "simulate", "sweep", "to_toml", "export_controller", "__version__",
 ]

@@ -12,6 +12,7 @@ import numpy as np
 from .. import _core
 from ..analysis import metric_names, metric_units, role_channels
 from ..config import Config, to_toml
+from ..design import resolve as resolve_gains
 from ..exceptions import ConfigError
 from ..models import get_model
 from .dask import _run_dask
@@ -50,6 +51,10 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     ----------
     config : Config or str
         Base configuration (or a scenario name); every run is ``config.replace(point)``.
+        With ``controller.gains = "auto"`` the gains are designed once, by
+        :func:`smic.design` on this base config (the report is ``df.attrs["gains_design"]``);
+        every point then runs these gains (a swept plant parameter does not redesign them: a
+        robustness sweep of one controller), and a swept gain replaces its designed value.
     grid : mapping {path: list}, optional
         Full grid over dotted config paths (``"plant.<parameter>"``, ``"controller.k_s"``,
         ``"task.F_d"``, ``"controller.k_s.0"`` for one entry, ...); the last path varies
@@ -121,6 +126,8 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     if not isinstance(config, Config):
         raise ConfigError(f"config: expected a smic Config or a scenario name, got "
                           f"{type(config).__name__}")
+    # controller.gains = "auto": design once on the base (DesignWarning if short of the margin)
+    config, gains_report = resolve_gains(config)
     given = [k for k, v in (("grid", grid), ("points", points), ("samples", samples))
              if v is not None]
     if len(given) != 1:
@@ -211,6 +218,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
         "content_hash": model.content_hash,
         "scenario": config.name,
         "base_config": to_toml(config),
+        **({"gains_design": gains_report.to_dict()} if gains_report is not None else {}),
         "design": design.kind,
         "swept": list(design.columns),
         **({"grid_shape": list(design.shape)} if design.kind == "grid" else {}),
