@@ -156,6 +156,7 @@ def animate(folder, out=None, *, exaggeration: float = 20.0, fps: int = 20, fram
                 ax.quiver(*ee, *(0.3 * span * F / fmax * n), color="C3")
         for k in range(3):
             getattr(ax, f"set_{'xyz'[k]}lim")(mid[k] - span / 2, mid[k] + span / 2)
+        ax.set_box_aspect((1, 1, 1))  # equal spans drawn equal (the default box squashes z)
         ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_zlabel("z [m]")
         if len(model.ee_axes) == 2:  # a planar model (x-y plane): look at it face on
             ax.view_init(elev=90, azim=-90)
