@@ -716,6 +716,11 @@ class Config:
         d = self.to_dict()
         for path, value in items.items():
             _set_path(d, path, value)
+        ctl = d.get("controller", {})
+        if ctl.get("gains") == "auto":  # an overridden gain is given: it wins over the design
+            set_here = {str(p).split(".")[1] for p in items
+                        if str(p).startswith("controller.") and str(p).count(".") >= 1}
+            ctl["given"] = sorted(set(ctl.get("given", ())) | (set_here & set(DESIGNED_GAINS)))
         return Config.from_dict(d)
 
     def get(self, path: str):
