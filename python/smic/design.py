@@ -1,7 +1,7 @@
 """Automatic SMIC design for any model: the time scales from the model, the gains from them.
 
 ``smic.design(config) -> (config, report)`` (and ``controller.gains = "auto"`` in a config, which
-``smic run`` and ``smic.sweep`` resolve with it) chooses every gain of the ``[controller]``
+``smic run`` and ``smic.sweep`` resolve with it; a sweep designs once, on its base config) chooses every gain of the ``[controller]``
 section that the config does not give, from the model at the initial configuration:
 
 1. **Fast modes** (docs/method.md §1.5, §1.9).  The flexible block at the static equilibrium of
@@ -300,6 +300,10 @@ def design(config: Config, *, margin: float = DEFAULT_MARGIN, zeta_s: float = 1.
     k_p, zetas = fast_gain_multi(H11, H12, _stiffness_for(model, q0, config.plant),
                                  _damping_for(model, q0, config.plant), zeta_f,
                                  rate_max=omega_dt)
+    if zetas and min(zetas) < zeta_f:  # the rule's gain is capped by sim.dt (or H12's rank)
+        notes.append(f"the fast-law rule reaches a fast damping ratio of only {min(zetas):.2f} "
+                     f"(target {zeta_f:g}): its gain is capped so that no fast eigenvalue "
+                     f"outruns the integrator at sim.dt = {sim.dt:g} s")
     if fast_law and model.ny and min(md.zeta for md in free) < zeta_f:
         gains["fast"], gains["K_p"] = "ydot", k_p
     else:
