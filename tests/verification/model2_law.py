@@ -1,10 +1,11 @@
-"""The model-2 SMIC law re-evaluated in NumPy from a run's recorded channels (docs/method.md §1.6–§1.10).
+"""The model-2 SMIC law re-evaluated in NumPy from a run's recorded channels.
 
-Used by ``test_model2_controller_identities.py`` and ``test_d3_null_space_damping.py``.  Nothing
-here calls the generated law (``cl_rhs*``): the equations (14), (15), (18), (19), (22)–(24) and
-the null-space term [D-3] are typed from docs/method.md; the model terms come from the generated
-model functions through the public :class:`smic.Model` API (``task``, ``task_jacobian``,
-``task_jdqd``), which other tests check against independent derivations (V-3, Pinocchio).
+Equations of docs/method.md §1.6–§1.10; used by ``test_model2_controller_identities.py`` and
+``test_d3_null_space_damping.py``.  Nothing here calls the generated law (``cl_rhs*``): the
+equations (14), (15), (18), (19), (22)–(24) and the null-space term [D-3] are typed from
+docs/method.md; the model terms come from the generated model functions through the public
+:class:`smic.Model` API (``task``, ``task_jacobian``, ``task_jdqd``), which other tests check
+against independent derivations (V-3, Pinocchio).
 
 Reference rates: the run records x_d only, so x_d' and x_d'' are central differences of it at
 the full step (``sim.record_every = 1``); their error is O(h^2) away from the instants where a

@@ -131,7 +131,9 @@ def test_without_null_space_damping_the_self_motion_winds_up(model):
     assert _rms(null_off) > 5 * _rms(null_on)
     # the wind-up: some arm joint turns by more than a full turn without damping
     arm = [model.channel("coordinate", n) for n in ARM_JOINTS]
-    windup = lambda r: max(float(np.max(np.abs(np.asarray(r[c]) - r[c][0]))) for c in arm)  # noqa: E731
+    def windup(r):
+        return max(float(np.max(np.abs(np.asarray(r[c]) - r[c][0]))) for c in arm)
+
     assert windup(off) > 2 * np.pi > 4 * windup(on)  # measured 8.6 rad against 0.93 rad
     # the mutation, the measure on the range space: K_N leaves the task motion alone
     assert 0.7 < _rms(range_off) / _rms(range_on) < 1.3  # measured 0.92
