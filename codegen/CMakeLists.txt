@@ -22,14 +22,17 @@ file(GLOB_RECURSE _codegen_py CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/smi
 set(_hot "")
 set(_terms "")
 set(_entries "")
+set(_lanes "")
 set(_outputs "${SMIC_GEN_DIR}/registry_table.inc")
 foreach(m IN LISTS SMIC_MODELS)
   list(APPEND _hot "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c")
   list(APPEND _terms "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c")
   list(APPEND _entries "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c")
+  list(APPEND _lanes "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c")
   list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c"
        "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.h"
-       "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c"
+       "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c"
+       "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.h"
        "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.h" "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.h"
        "${SMIC_GEN_DIR}/${m}/manifest.json")
 endforeach()
@@ -49,9 +52,12 @@ add_custom_target(smic_codegen DEPENDS ${_outputs})
 # unaffected.
 # The same flags as smic.compile_model uses for user models (python/smic/compile.py: C_FLAGS), so
 # a built-in re-described as a user model runs bitwise identically.
-add_library(smic_generated STATIC ${_hot} ${_terms} ${_entries})
+add_library(smic_generated STATIC ${_hot} ${_terms} ${_entries} ${_lanes})
 add_dependencies(smic_generated smic_codegen)
 set_source_files_properties(${_hot} ${_terms} ${_entries} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno")
+# the lane forms (codegen/smic_codegen/lanes.py): the same flags, and no a*b+c contraction in
+# their AVX-512 / AVX2 clones, so they perform exactly the scalar code's operations
+set_source_files_properties(${_lanes} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno;-ffp-contract=off")
 # each model directory holds its headers; the ABI header is shared with the core
 set(_gen_dirs "")
 foreach(m IN LISTS SMIC_MODELS)

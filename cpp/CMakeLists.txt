@@ -1,5 +1,5 @@
 # Hand-written core (C++/Eigen) and the pybind11 module.
-add_library(smic_core STATIC src/registry.cpp src/data.cpp src/run_options.cpp src/step.cpp src/batch.cpp)
+add_library(smic_core STATIC src/registry.cpp src/data.cpp src/run_options.cpp src/step.cpp src/batch.cpp src/lanes.cpp)
 target_include_directories(smic_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 find_package(Threads REQUIRED)
 target_link_libraries(smic_core PUBLIC smic_generated Eigen3::Eigen Threads::Threads ${CMAKE_DL_LIBS})

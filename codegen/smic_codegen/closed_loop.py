@@ -107,7 +107,7 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
                      "no fast law (pm, w_measured/quasi_static/rigid, w_impedance, w_secondary "
                      "and K_p unused)")
         fns.append(GenFunction(nm, cse_function(nm, ins, [xdot], INPUT_NAMES, ["xdot"]), what,
-                               hot=True))
+                               hot=True, lanes=True))
         fns.append(GenFunction(nm + "_aux", cse_function(nm + "_aux", ins, [xdot, aux],
                                                          INPUT_NAMES, ["xdot", "aux"]),
                                what + "; with the recorded channels", hot=True))

@@ -25,6 +25,7 @@ import casadi as ca
 from . import __version__
 from .channels import roles
 from .function_set import FunctionSet, build
+from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
 
 #: pinned code-generation options (acados convention); written to the manifest
@@ -106,6 +107,10 @@ def manifest_of(fs: FunctionSet) -> dict:
         # the plain-data description the model was generated from (smic.Model.spec)
         **({"spec": d.spec.flattened().to_dict()} if getattr(d, "spec", None) is not None else {}),
         "codegen_options": CODEGEN_OPTIONS,
+        # lane forms (W runs per call, inputs and outputs [k * W + l]) of the stage functions;
+        # in the C function table, not in "functions" (they take W-fold inputs)
+        "lanes": {"widths": list(WIDTHS),
+                  "functions": [g.name for g in fs.functions if g.lanes]},
     }
 
 
@@ -180,7 +185,7 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     version-tagged ``smic_model_entry_v<ABI>`` the core looks up with ``dlsym``.
     """
     lines = [banner.rstrip("\n"), f'#include "{ABI_HEADER}"',
-             *[f'#include "{stem}.h"' for stem in source_stems(name)], ""]
+             *[f'#include "{stem}.h"' for stem in (*source_stems(name), lanes_stem(name))], ""]
     rows = []
     for f in manifest["functions"]:
         sym = f["symbol"]
@@ -192,6 +197,21 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
         lines.append(f"static const int {sym}_out_cols[] = {{{ocols}}};")
         rows.append(f'  {{"{f["name"]}", &{sym}, &{sym}_work, {len(f["inputs"])}, '
                     f'{len(f["outputs"])}, {sym}_in_sizes, {sym}_out_rows, {sym}_out_cols}},')
+    # the lane forms: same inputs and outputs, each W times as long (lane-interleaved)
+    by_name = {f["name"]: f for f in manifest["functions"]}
+    for width in manifest["lanes"]["widths"]:
+        for fname in manifest["lanes"]["functions"]:
+            f = by_name[fname]
+            sym = lane_symbol(f["symbol"], width)
+            ins = ", ".join(str(width * i["size"]) for i in f["inputs"])
+            orows = ", ".join(str(width * o["rows"]) for o in f["outputs"])
+            ocols = ", ".join(str(o["cols"]) for o in f["outputs"])
+            lines.append(f"static const int {sym}_in_sizes[] = {{{ins}}};")
+            lines.append(f"static const int {sym}_out_rows[] = {{{orows}}};")
+            lines.append(f"static const int {sym}_out_cols[] = {{{ocols}}};")
+            rows.append(f'  {{"{lane_name(fname, width)}", &{sym}, &{sym}_work, '
+                        f'{len(f["inputs"])}, {len(f["outputs"])}, {sym}_in_sizes, '
+                        f'{sym}_out_rows, {sym}_out_cols}},')
     dm = manifest["dims"]
     offsets = ",\n".join(f"  .{k} = {v}" for k, v in entry_offsets(manifest).items())
     lines += [f"static const smic_function_entry smic_{name}_functions[] = {{", *rows, "};", "",
@@ -216,6 +236,11 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
               f"SMIC_MODEL_ENTRY_FN(void) {{ return &smic_{name}_entry; }}",
               "#endif", ""]
     return "\n".join(lines)
+
+
+def lanes_stem(name: str) -> str:
+    """Stem of the lane-form C file of model ``name`` (compiled with ``-ffp-contract=off``)."""
+    return f"smic_{name}_lanes"
 
 
 def source_stems(name: str) -> tuple[str, str, str]:
@@ -257,6 +282,9 @@ def generate_model(desc, out: str | Path) -> GeneratedModel:
     hot_stem, hot2_stem, terms_stem = source_stems(name)
     for stem, fns in ((hot_stem, halves[0]), (hot2_stem, halves[1]), (terms_stem, rest)):
         texts[stem] = _generate_c(mdir, stem, fns)
+    # lane forms from the very Function objects the scalar C was generated from
+    lane_fns = {g.name for g in fs.functions if g.lanes}
+    texts[lanes_stem(name)] = lane_c([f for f in hot if f.name()[len(prefix):] in lane_fns])
     manifest = manifest_of(fs)
     digest = hashlib.sha256()
     for stem in sorted(texts):

@@ -30,6 +30,7 @@ class GenFunction:
     fn: ca.Function
     doc: str
     hot: bool = False  # part of the simulation hot path (compiled with the core's flags)
+    lanes: bool = False  # also emitted in lane form (W runs per call; smic_codegen.lanes)
 
 
 def cse_function(name, ins, outs, in_names, out_names) -> ca.Function:

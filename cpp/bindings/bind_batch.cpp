@@ -219,14 +219,17 @@ void bind_batch(py::module_& m) {
           "per-run metric constants.")
       .def(
           "start",
-          [](smic::BatchJob& job, int threads) {
+          [](smic::BatchJob& job, int threads, int lanes) {
             try {
-              job.start(threads);
+              job.start(threads, lanes);
             } catch (const std::invalid_argument& e) {
               throw py::value_error(e.what());
             }
           },
-          py::arg("threads"), "Submit the runs to the pool; returns immediately.")
+          py::arg("threads"), py::arg("lanes") = 1,
+          "Submit the runs to the pool; returns immediately.  `lanes` >= 2: runs in lockstep "
+          "through the lane form of that width; 0: the CPU's widest; 1: one run at a time.")
+      .def_property_readonly("lanes", &smic::BatchJob::lanes)
       .def("wait", &wait, py::arg("timeout") = -1.0, py::arg("poll") = 0.05,
            py::arg("progress") = py::none(),
            "Wait (GIL released) for the job; Ctrl-C cancels it and raises KeyboardInterrupt. "

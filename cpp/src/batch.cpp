@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <exception>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include <unistd.h>
@@ -72,9 +73,29 @@ void BatchJob::add(RunConfig run) {
   runs_.push_back(std::move(run));
 }
 
-void BatchJob::start(int threads) {
+void BatchJob::start(int threads, int lanes) {
   if (started_) throw std::logic_error("BatchJob.start: already started");
   if (threads < 1) throw std::invalid_argument("threads must be >= 1");
+  if (lanes < 0) throw std::invalid_argument("lanes must be >= 0 (0: the CPU's widest)");
+  if (lanes == 0) lanes = native_lane_width();
+  if (lanes > 1) {
+    const std::vector<int> have = lane_widths(model_);
+    if (std::find(have.begin(), have.end(), lanes) == have.end()) {
+      std::string list;
+      for (int w : have) list += (list.empty() ? "" : ", ") + std::to_string(w);
+      throw std::invalid_argument("lanes = " + std::to_string(lanes) + ": model " +
+                                  model_.name + " has lane forms of width " +
+                                  (list.empty() ? "none" : list) + " (or 1: no lanes)");
+    }
+  }
+  lanes_ = lanes;
+  order_.resize(runs_.size());
+  for (std::size_t i = 0; i < runs_.size(); ++i) order_[i] = i;
+  // lanes share one generated function and integrator: queue the runs grouped by them (stable,
+  // so a single-group batch keeps its order)
+  if (lanes_ > 1)
+    std::stable_sort(order_.begin(), order_.end(),
+                     [this](std::size_t a, std::size_t b) { return lane_key(a) < lane_key(b); });
   started_ = true;
   RunOutput blank;
   blank.metrics.assign(channels_.size(), std::numeric_limits<double>::quiet_NaN());
@@ -90,15 +111,22 @@ void BatchJob::start(int threads) {
   for (int i = 0; i < n; ++i) pool.submit([this] { work(); });
 }
 
+int BatchJob::lane_key(std::size_t i) const {
+  const RunOptions& o = runs_[i].options;
+  const int variant = o.plant == PlantVariant::kRigid ? 1 : (o.nominal ? 2 : 0);
+  return 3 * static_cast<int>(o.integrator) + variant;
+}
+
 void BatchJob::work() {
+  if (lanes_ > 1) return work_lanes();
   try {
     Data d = make_data(model_);  // one Data per worker, reused for all its runs
     OnlineMetrics om(channels_, model_.nx);
     for (;;) {
       if (cancel_.load(std::memory_order_relaxed)) break;
-      const std::size_t i = next_.fetch_add(1, std::memory_order_relaxed);
-      if (i >= runs_.size()) break;
-      run_one(i, d, om);
+      const std::size_t q = next_.fetch_add(1, std::memory_order_relaxed);
+      if (q >= order_.size()) break;
+      run_one(order_[q], d, om);
       done_.fetch_add(1, std::memory_order_relaxed);
     }
   } catch (const std::exception& e) {
@@ -114,21 +142,23 @@ void BatchJob::work() {
   if (--active_ == 0) cv_.notify_all();
 }
 
-void BatchJob::run_one(std::size_t i, Data& d, OnlineMetrics& om) {
+void BatchJob::begin_run(std::size_t i, Data& d, OnlineMetrics& om) {
   const RunConfig& rc = runs_[i];
-  RunOutput& o = out_[i];
   const RunOptions& opts = rc.options;
   configure(model_, opts, d);
   reset(model_, d, opts.x0.data());
   om.reset(rc.metric);
   if (traj_every_ > 0) {
+    RunOutput& o = out_[i];
     const std::int64_t rows = record_rows(opts.nsteps, opts.record_every) / traj_every_ + 1;
     o.traj_t.reserve(rows);
     o.traj.reserve(rows * model_.nchan());
   }
-  BatchSink sink(model_, om, o, traj_every_);
-  run(model_, d, opts.nsteps, opts.record_every, sink, &cancel_);
-  const bool complete = d.status == Status::kOk && d.nstep == opts.nsteps;
+}
+
+void BatchJob::end_run(std::size_t i, const Data& d, OnlineMetrics& om) {
+  RunOutput& o = out_[i];
+  const bool complete = d.status == Status::kOk && d.nstep == runs_[i].options.nsteps;
   o.status = d.status != Status::kOk ? d.status : (complete ? Status::kOk : Status::kCancelled);
   o.nstep = d.nstep;
   o.fail_step = d.fail_step;
@@ -136,6 +166,125 @@ void BatchJob::run_one(std::size_t i, Data& d, OnlineMetrics& om) {
   o.fail_index = d.fail_index;
   o.fail_value = d.fail_value;
   om.finish(complete, o.metrics.data());
+}
+
+void BatchJob::run_one(std::size_t i, Data& d, OnlineMetrics& om) {
+  begin_run(i, d, om);
+  const RunOptions& opts = runs_[i].options;
+  BatchSink sink(model_, om, out_[i], traj_every_);
+  run(model_, d, opts.nsteps, opts.record_every, sink, &cancel_);
+  end_run(i, d, om);
+}
+
+void BatchJob::work_lanes() {
+  // W runs in lockstep; each lane follows THE run loop of step.cpp (`run`): sample at step 0,
+  // then step, sample every record_every steps, stop at the first failure, poll the cancel
+  // flag every 64 steps.  A lane whose run ends takes the next run of the queue at once.
+  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  try {
+    const int W = lanes_;
+    LaneStepper stepper(model_, W);
+    std::vector<Data> d;
+    std::vector<OnlineMetrics> om;
+    std::vector<std::optional<BatchSink>> sink(W);  // per lane: it counts the run's samples
+    d.reserve(W);
+    om.reserve(W);
+    std::vector<Data*> dp(W);
+    std::vector<std::size_t> run_of(W, kNone);
+    std::vector<unsigned char> active(W, 0);
+    for (int l = 0; l < W; ++l) {
+      d.push_back(make_data(model_));
+      om.emplace_back(channels_, model_.nx);
+      dp[l] = &d[l];
+    }
+    int key = -1;
+    std::size_t pending = kNone;  // a taken run of another key: waits until the lanes drain
+    bool exhausted = false;
+    auto any_active = [&] {
+      for (int l = 0; l < W; ++l)
+        if (active[l]) return true;
+      return false;
+    };
+    auto finish = [&](int l) {
+      end_run(run_of[l], d[l], om[l]);
+      done_.fetch_add(1, std::memory_order_relaxed);
+      active[l] = 0;
+      run_of[l] = kNone;
+    };
+    // start the next run in free lane l; false if none may start now
+    auto take = [&](int l) -> bool {
+      std::size_t i;
+      if (pending != kNone) {
+        if (any_active() && lane_key(pending) != key) return false;
+        i = pending;
+        pending = kNone;
+      } else {
+        const std::size_t q = next_.fetch_add(1, std::memory_order_relaxed);
+        if (q >= order_.size()) {
+          exhausted = true;
+          return false;
+        }
+        i = order_[q];
+        if (any_active() && lane_key(i) != key) {
+          pending = i;
+          return false;
+        }
+      }
+      key = lane_key(i);
+      begin_run(i, d[l], om[l]);
+      run_of[l] = i;
+      sink[l].emplace(model_, om[l], out_[i], traj_every_);
+      Data& dl = d[l];
+      const bool ok = dl.status == Status::kOk;  // kInitError from reset: no step, no sample
+      if (ok) {
+        if (!sample_state(model_, dl, *sink[l])) {
+          dl.status = Status::kEvalError;
+          dl.fail_step = 0;
+        }
+      }
+      if (dl.status != Status::kOk || runs_[i].options.nsteps == 0) {
+        finish(l);
+        return true;
+      }
+      stepper.load(l, dl);
+      active[l] = 1;
+      return true;
+    };
+    for (;;) {
+      for (int l = 0; l < W; ++l)
+        while (!active[l] && !exhausted && !cancel_.load(std::memory_order_relaxed))
+          if (!take(l)) break;
+      if (!any_active()) {
+        if (pending != kNone && !cancel_.load(std::memory_order_relaxed)) continue;
+        break;
+      }
+      stepper.step(dp.data(), active.data());
+      for (int l = 0; l < W; ++l) {
+        if (!active[l]) continue;
+        Data& dl = d[l];
+        const RunOptions& o = runs_[run_of[l]].options;
+        const std::int64_t s = dl.nstep;
+        if (dl.status == Status::kOk && s % o.record_every == 0) {
+          if (!sample_state(model_, dl, *sink[l])) {
+            dl.status = Status::kEvalError;
+            dl.fail_step = s;
+          }
+        }
+        const bool cancelled = ((s + 1) & 63) == 0 && cancel_.load(std::memory_order_relaxed);
+        if (dl.status != Status::kOk || s == o.nsteps || cancelled) finish(l);
+      }
+    }
+  } catch (const std::exception& e) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (error_.empty()) error_ = e.what();
+    cancel_.store(true);
+  } catch (...) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (error_.empty()) error_ = "unknown error in a batch worker";
+    cancel_.store(true);
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  if (--active_ == 0) cv_.notify_all();
 }
 
 bool BatchJob::wait_for(double seconds) {

@@ -85,13 +85,7 @@ void reset(const Model& model, Data& d, const double* x0) {
 Status step(const Model& model, Data& d) {
   const int n = model.nx;
   const double h = d.dt, t = d.t;
-  // zero-order hold: sample the controller at the start of every hold period
-  if (d.control == ControlMode::kZeroOrderHold && d.nstep % d.hold_every == 0) {
-    d.hold[0] = 0.0;
-    if (!rhs(model, d, t, d.x.data(), d.k1.data(), d.aux.data())) goto eval_error;
-    d.hold[0] = 1.0;
-    for (int i = 0; i < model.nslow; ++i) d.hold[1 + i] = d.aux[model.aux_u + i];
-  }
+  if (!begin_step(model, d)) goto eval_error;
   {
     Vec x(d.x.data(), n), xs(d.xs.data(), n);
     Vec k1(d.k1.data(), n), k2(d.k2.data(), n), k3(d.k3.data(), n), k4(d.k4.data(), n);
@@ -133,64 +127,88 @@ Status step(const Model& model, Data& d) {
       }
     }
   }
+  return end_step(model, d);
+eval_error:
+  return eval_failed(d, t);
+}
+
+bool begin_step(const Model& model, Data& d) {
+  // zero-order hold: sample the controller at the start of every hold period
+  if (d.control == ControlMode::kZeroOrderHold && d.nstep % d.hold_every == 0) {
+    d.hold[0] = 0.0;
+    if (!rhs(model, d, d.t, d.x.data(), d.k1.data(), d.aux.data())) return false;
+    d.hold[0] = 1.0;
+    for (int i = 0; i < model.nslow; ++i) d.hold[1 + i] = d.aux[model.aux_u + i];
+  }
+  return true;
+}
+
+Status end_step(const Model& model, Data& d) {
   d.nstep += 1;
-  d.t = d.nstep * h;  // n h, not a running sum: no drift over long runs
+  d.t = d.nstep * d.dt;  // n h, not a running sum: no drift over long runs
   d.status = check_state(model, d);
   if (d.status != Status::kOk) {
     d.fail_step = d.nstep;
     d.fail_time = d.t;
   }
   return d.status;
-eval_error:
+}
+
+Status eval_failed(Data& d, double t) {
   d.status = Status::kEvalError;
   d.fail_step = d.nstep;
   d.fail_time = t;
   return d.status;
 }
 
+bool sample_state(const Model& model, Data& d, SampleSink& sink) {
+  // aux into d.aux with d.k4 as the (unused) derivative: both are scratch between steps
+  // the state itself first (a non-finite initial state is caught before any step), then the
+  // outputs: nothing non-finite is ever handed to the sink
+  if (d.nstep == 0 && (d.status = check_state(model, d)) != Status::kOk) {
+    d.fail_step = 0;
+    d.fail_time = d.t;
+    return true;
+  }
+  if (!rhs(model, d, d.t, d.x.data(), d.k4.data(), d.aux.data())) return false;
+  // a finite state can still give a non-finite output (e.g. energy of a huge state)
+  for (int j = 0; j < model.naux; ++j) {
+    if (!std::isfinite(d.aux[j])) {
+      d.status = Status::kNonFinite;
+      d.fail_step = d.nstep;
+      d.fail_time = d.t;
+      d.fail_index = model.nx + j;
+      d.fail_value = d.aux[j];
+      return true;  // not an evaluation error: the caller stops on the status
+    }
+  }
+  // the damped pseudo-inverse delivers only r = s^2 / (s^2 + k_m) of the commanded task motion
+  // in the worst direction: below the configured ratio the run stops (a singular J with
+  // k_m = 0 has r = 0)
+  if (d.min_dls_ratio > 0.0) {
+    const double s = d.aux[model.aux_sigma_min], s2 = s * s;
+    const double den = s2 + d.pc[model.pc_k_m];
+    const double r = den > 0.0 ? s2 / den : 0.0;
+    if (r < d.min_dls_ratio) {
+      d.status = Status::kIllConditioned;
+      d.fail_step = d.nstep;
+      d.fail_time = d.t;
+      d.fail_index = model.nx + model.aux_sigma_min;
+      d.fail_value = s;
+      return true;
+    }
+  }
+  sink(d.t, d.x.data(), d.aux.data());
+  return true;
+}
+
 std::int64_t run(const Model& model, Data& d, std::int64_t nsteps, int sample_every,
                  SampleSink& sink, const std::atomic<bool>* cancel) {
   std::int64_t samples = 0;
   if (d.status != Status::kOk) return 0;  // e.g. kInitError from reset
-  // aux into d.aux with d.k4 as the (unused) derivative: both are scratch between steps
   auto sample = [&]() -> bool {
-    // the state itself first (a non-finite initial state is caught before any step), then the
-    // outputs: nothing non-finite is ever handed to the sink
-    if (d.nstep == 0 && (d.status = check_state(model, d)) != Status::kOk) {
-      d.fail_step = 0;
-      d.fail_time = d.t;
-      return true;
-    }
-    if (!rhs(model, d, d.t, d.x.data(), d.k4.data(), d.aux.data())) return false;
-    // a finite state can still give a non-finite output (e.g. energy of a huge state)
-    for (int j = 0; j < model.naux; ++j) {
-      if (!std::isfinite(d.aux[j])) {
-        d.status = Status::kNonFinite;
-        d.fail_step = d.nstep;
-        d.fail_time = d.t;
-        d.fail_index = model.nx + j;
-        d.fail_value = d.aux[j];
-        return true;  // not an evaluation error: the caller stops on the status
-      }
-    }
-    // the damped pseudo-inverse delivers only r = s^2 / (s^2 + k_m) of the commanded task motion
-    // in the worst direction: below the configured ratio the run stops (a singular J with
-    // k_m = 0 has r = 0)
-    if (d.min_dls_ratio > 0.0) {
-      const double s = d.aux[model.aux_sigma_min], s2 = s * s;
-      const double den = s2 + d.pc[model.pc_k_m];
-      const double r = den > 0.0 ? s2 / den : 0.0;
-      if (r < d.min_dls_ratio) {
-        d.status = Status::kIllConditioned;
-        d.fail_step = d.nstep;
-        d.fail_time = d.t;
-        d.fail_index = model.nx + model.aux_sigma_min;
-        d.fail_value = s;
-        return true;
-      }
-    }
-    sink(d.t, d.x.data(), d.aux.data());
-    ++samples;
+    if (!sample_state(model, d, sink)) return false;
+    if (d.status == Status::kOk) ++samples;  // handed to the sink
     return true;
   };
   if (!sample()) {

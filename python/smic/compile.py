@@ -53,6 +53,9 @@ C_FLAGS = ("-O2", "-fno-math-errno")
 #: flags of a runtime model library on top of C_FLAGS (no -w: the generated C compiles without
 #: warnings, and a warning that appears is logged by _run)
 SHARED_FLAGS = ("-fPIC", "-DSMIC_MODEL_SHARED")
+#: extra flags of the lane-form file (``*_lanes.c``, as codegen/CMakeLists.txt): no a*b+c
+#: contraction in its AVX2 / AVX-512 clones, so lanes equal the scalar code bit for bit
+LANE_FLAGS = ("-ffp-contract=off",)
 
 
 class CompileError(SmicError, RuntimeError):
@@ -294,7 +297,8 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:
 
     def cc(pair):
         src, obj = pair
-        _run([*cmd, *C_FLAGS, *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)], tmp,
+        extra = LANE_FLAGS if src.stem.endswith("_lanes") else ()
+        _run([*cmd, *C_FLAGS, *extra, *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)], tmp,
              f"compiling {src.name}")
 
     t1 = time.perf_counter()

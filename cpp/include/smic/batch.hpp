@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "smic/data.hpp"
+#include "smic/lanes.hpp"
 #include "smic/model.hpp"
 #include "smic/online_metrics.hpp"
 #include "smic/step.hpp"
@@ -56,7 +57,13 @@ class BatchJob {
   std::size_t size() const { return runs_.size(); }
 
   /// Submit `threads` worker tasks to the process-wide pool (grown as needed); returns at once.
-  void start(int threads);
+  /// `lanes` >= 2: each worker advances that many runs in lockstep through the model's lane
+  /// form (lanes.hpp; a lane whose run ends takes the next run of the queue); 1: one run at a
+  /// time; 0: `native_lane_width()`.  Results do not depend on it.
+  /// @throws std::invalid_argument for a width the model has no lane form of.
+  void start(int threads, int lanes = 1);
+  /// Lane width the job runs with (after `start`).
+  int lanes() const { return lanes_; }
   /// Wait up to `seconds` for every worker to finish; true if they have.
   bool wait_for(double seconds);
   /// Wait until every worker has finished.
@@ -79,11 +86,19 @@ class BatchJob {
  private:
   void work();  // one worker task: runs until no run is left or cancelled
   void run_one(std::size_t i, Data& d, OnlineMetrics& om);
+  void work_lanes();  // one worker task with lanes_ lanes
+  // configure run i into d (state reset, metrics reset, trajectory reserved)
+  void begin_run(std::size_t i, Data& d, OnlineMetrics& om);
+  // write run i's outcome from d and om
+  void end_run(std::size_t i, const Data& d, OnlineMetrics& om);
+  int lane_key(std::size_t i) const;  // runs of one key may share lanes (integrator, variant)
 
   const Model& model_;
   MetricChannels channels_;
   int traj_every_;
+  int lanes_ = 1;
   std::vector<RunConfig> runs_;
+  std::vector<std::size_t> order_;  // the queue: run indices, grouped by lane_key with lanes
   std::vector<RunOutput> out_;
   std::atomic<std::size_t> next_{0}, done_{0};
   std::atomic<bool> cancel_{false};

@@ -24,6 +24,14 @@ void reset(const Model& model, Data& data, const double* x0);
 /// at the failed value and `data.status` says why; the caller stops.
 Status step(const Model& model, Data& data);
 
+/// The parts of `step` around the integrator, shared with the lane stepper (lanes.hpp) so both
+/// take the same operations: `begin_step` samples the zero-order hold (false: evaluation
+/// error), `end_step` advances n and t = n h and checks the state, `eval_failed` records an
+/// evaluation error at time t.
+bool begin_step(const Model& model, Data& data);
+Status end_step(const Model& model, Data& data);
+Status eval_failed(Data& data, double t);
+
 /// Receives the samples of a run: time, state x (nx) and aux channels (naux) at that time.
 /// The pointers are valid only during the call.
 class SampleSink {
@@ -31,6 +39,11 @@ class SampleSink {
   virtual ~SampleSink() = default;
   virtual void operator()(double t, const double* x, const double* aux) = 0;
 };
+
+/// One sample of THE run loop at the current step: checks the state (step 0) and the aux
+/// channels (finite, DLS ratio), sets the failure status if they fail (then nothing reaches the
+/// sink), else hands [x, aux] to `sink`.  Returns false on an evaluation error.
+bool sample_state(const Model& model, Data& data, SampleSink& sink);
 
 /// THE run loop (single runs and batches): `nsteps` steps of `step`, sampling [x, aux] at t = 0
 /// and every `sample_every` steps into `sink`.  Stops at the first failure (the failing state

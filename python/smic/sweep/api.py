@@ -16,7 +16,7 @@ from ..exceptions import ConfigError
 from ..models import get_model
 from .dask import _run_dask
 from .designs import _grid_design, _points_design, _sample_design
-from .runner import _MAX_CHUNK, _STATUS, _check_paths, _run_local, _sim_results
+from .runner import _MAX_CHUNK, _STATUS, _check_paths, _lanes_code, _run_local, _sim_results
 
 # ----------------------------------------------------------------------------------------------
 # the public entry point
@@ -40,7 +40,7 @@ def _positive_int(name, v, allow_none=True):
 
 def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling="random",
           seed=None, metrics=None, threads=None, progress=True, backend="threads", client=None,
-          chunk_size=None, trajectories=None, on_interrupt="raise"):
+          chunk_size=None, trajectories=None, on_interrupt="raise", lanes="auto"):
     """Run a parameter sweep on the C++ batch runner.
 
     Exactly one design: ``grid`` (full factorial), ``points`` (explicit list) or ``samples``
@@ -88,6 +88,12 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     on_interrupt : {"raise", "return"}
         On Ctrl-C (KeyboardInterrupt) the workers stop within 64 steps; then raise, or return
         the DataFrame with the finished runs and ``status = "cancelled"`` for the others.
+    lanes : {"auto", 1, 2, 4, 8}
+        Runs each worker thread advances in lockstep through the model's generated lane form
+        (one call evaluates the closed loop of all of them with the CPU's vector units; a lane
+        whose run fails or ends takes the next run).  ``"auto"``: the widest the CPU runs
+        natively (8 with AVX-512, 4 with AVX2, else 2); ``1``: one run at a time.  Results
+        are bit for bit the same for every choice (``smic.simulate`` of the point's config).
 
     Returns
     -------
@@ -161,6 +167,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     threads = _positive_int("threads", threads)
     chunk_size = _positive_int("chunk_size", chunk_size)
     traj_every = _positive_int("trajectories", trajectories) or 0
+    _lanes_code(lanes)  # a bad value fails before any run
     _check_paths(config, design)
 
     bar = None
@@ -181,12 +188,12 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
             raw, interrupted = _run_local(config, design, range(design.n), threads=nthreads,
                                           chunk_size=min(chunk_size or _MAX_CHUNK, _MAX_CHUNK),
                                           traj_every=traj_every, bar=bar,
-                                          on_interrupt=on_interrupt)
+                                          on_interrupt=on_interrupt, lanes=lanes)
         else:
             nthreads = threads or 1
             raw, interrupted = _run_dask(config, design, client=client, threads=threads,
                                          chunk_size=chunk_size, traj_every=traj_every, bar=bar,
-                                         on_interrupt=on_interrupt)
+                                         on_interrupt=on_interrupt, lanes=lanes)
     finally:
         if bar is not None:
             bar.close()
@@ -222,6 +229,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
                      for k, v in dataclasses.asdict(role_channels(model)).items()},
         "backend": backend,
         "threads": nthreads,
+        "lanes": lanes,
         "n_runs": int(design.n),
         "n_failed": int(np.sum(raw.status != _core.Status.OK)),
         "interrupted": bool(interrupted),

@@ -23,7 +23,7 @@ def _dask_task(base_dict, points, columns, options):
                      else [[] for _ in columns], {})
     raw, _ = _run_local(base, design, range(len(points)), threads=options["threads"],
                         chunk_size=options["chunk_size"], traj_every=options["traj_every"],
-                        bar=None, on_interrupt="raise")
+                        bar=None, on_interrupt="raise", lanes=options.get("lanes", "auto"))
     if raw.traj is not None:  # Config holds mapping proxies (not picklable): ship dicts
         raw.traj = [None if t is None else (t[0].to_dict(), dict(t[1]), t[2])
                     for t in raw.traj]
@@ -31,7 +31,7 @@ def _dask_task(base_dict, points, columns, options):
 
 
 def _run_dask(base: Config, design: _Design, *, client, threads, chunk_size, traj_every, bar,
-              on_interrupt):
+              on_interrupt, lanes="auto"):
     try:
         import distributed
     except ImportError as exc:
@@ -48,7 +48,7 @@ def _run_dask(base: Config, design: _Design, *, client, threads, chunk_size, tra
     size = chunk_size or max(1, min(_MAX_CHUNK, math.ceil(n / (4 * slots))))
     base_dict = base.to_dict()
     opts = {"threads": threads or 1, "chunk_size": min(size, _MAX_CHUNK),
-            "traj_every": traj_every}
+            "traj_every": traj_every, "lanes": lanes}
     from ..models import get_model
 
     m = get_model(base.model)

@@ -149,14 +149,25 @@ def _sim_results(model, traj) -> list:
     return out
 
 
+def _lanes_code(lanes) -> int:
+    """``smic.sweep``'s ``lanes`` as the core's code (0: the CPU's widest lane form)."""
+    if lanes == "auto":
+        return 0
+    if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
+        raise ConfigError(f"lanes = {lanes!r}: expected 'auto' or a lane width 1, 2, 4 or 8 "
+                          "(1: one run at a time)")
+    return int(lanes)
+
+
 def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, traj_every,
-               bar, on_interrupt) -> tuple[_Raw, bool]:
+               bar, on_interrupt, lanes=1) -> tuple[_Raw, bool]:
     """Run the points `indices` of `design` on the C++ pool; returns (raw outputs, interrupted).
 
     Pipeline: the calling thread prepares chunk k+1 (Python: config, prepare) while the pool
     runs chunk k with the GIL released; at most one chunk runs at a time, so the pool never
-    uses more than `threads` threads for this sweep.
+    uses more than `threads` threads for this sweep.  `lanes`: :func:`_lanes_code`.
     """
+    lanes = _lanes_code(lanes)
     model = get_model(base.model)
     core_model = _core.get_model(base.model)
     channels = metric_channel_indices(model)
@@ -178,7 +189,8 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
         done_before[0] += len(entries)
         tick(0)
 
-    chunk = max(1, min(2 * threads, chunk_size))  # small first chunk: the pool starts at once
+    # small first chunk: the pool starts at once (with lanes: enough runs to fill them)
+    chunk = max(1, min(2 * threads * max(1, lanes or 8), chunk_size))
     start = 0
     try:
         while start < n:
@@ -204,7 +216,10 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
             if running is not None:
                 finish(running)
                 running = None
-            job.start(threads)
+            try:
+                job.start(threads, lanes)
+            except ValueError as exc:  # a width the model has no lane form of
+                raise ConfigError(str(exc)) from None
             running = (job, entries)
             start = stop
             chunk = min(chunk * 2, chunk_size)

@@ -1,0 +1,201 @@
+"""Lane form of the closed-loop functions: one call evaluates W independent runs.
+
+The emitter walks the CasADi SX instruction list of a function (the very function the scalar C
+is generated from, so both see the same instructions in the same order) and writes every work
+variable as a GCC/Clang vector of W doubles (``vector_size(8 W)``): one SX operation becomes one
+element-wise vector operation, which the compiler maps to SSE2 / AVX2 / AVX-512 instructions.
+
+Bit-for-bit equality with the scalar code is by construction:
+
+* ``+ - * /``, negation, ``sqrt`` and the comparisons are IEEE-exact element-wise, as in the
+  scalar C (no FMA contraction: the lane file is compiled with ``-ffp-contract=off``, and the
+  scalar code at the default ``-march`` has no FMA to contract to);
+* every libm function (``sin``, ``cos``, ``fmin``, ``atan2``, ...) is called **per lane** with the
+  scalar libm, the same function the scalar code calls; there is one implementation;
+* the boolean operations return exactly 1.0 / 0.0 and ``if_else_zero`` exactly ``+0.0``, as the
+  scalar ``(x<y)`` and ``(c?y:0)`` do.
+
+Layout: input ``i`` is ``arg[i][k * W + l]`` (element ``k`` of lane ``l``, "structure of
+arrays"), output ``j`` likewise ``res[j][k * W + l]``.  Unlike CasADi's code, no argument or
+result pointer may be NULL (the core always passes all of them), so there are no NULL tests.
+The functions keep CasADi's calling convention (``int f(const double** arg, double** res,
+int* iw, double* w, int mem)``, returning 0) and need no work vectors: every work variable is
+a local the compiler keeps in registers where it can.
+
+Widths: ``WIDTHS``; the wider ones carry ``target_clones`` so that one object holds an AVX-512,
+an AVX2 and a portable (SSE2) body, chosen by the loader at run time (GCC ifunc).  The portable
+build stays portable: the default clone uses only the baseline instruction set.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+#: lane widths emitted for every stage function (the core picks one per batch)
+WIDTHS = (2, 4, 8)
+
+#: run-time clones per width (x86-64 only; elsewhere the portable body alone)
+_CLONES = {4: ("avx2", "default"), 8: ("avx512f", "avx2", "default")}
+
+# element-wise vector expressions, exact as the scalar C of CasADi (calculus.hpp `print`)
+_BINARY = {ca.OP_ADD: "({0}+{1})", ca.OP_SUB: "({0}-{1})", ca.OP_MUL: "({0}*{1})",
+           ca.OP_DIV: "({0}/{1})"}
+_UNARY = {ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0}*{0})", ca.OP_TWICE: "(2.*{0})",
+          ca.OP_INV: "(1./{0})", ca.OP_ASSIGN: "{0}"}
+# comparisons and logic: masks (-1 / 0) turned into exactly 1.0 / 0.0 by SMIC_B2D
+_MASK = {ca.OP_LT: "({0}<{1})", ca.OP_LE: "({0}<={1})", ca.OP_EQ: "({0}=={1})",
+         ca.OP_NE: "({0}!={1})", ca.OP_NOT: "({0}==0.)",
+         ca.OP_AND: "(({0}!=0.)&({1}!=0.))", ca.OP_OR: "(({0}!=0.)|({1}!=0.))"}
+# per-lane scalar libm calls (the same function the scalar code calls)
+_LIBM1 = {ca.OP_SQRT: "sqrt", ca.OP_SIN: "sin", ca.OP_COS: "cos", ca.OP_TAN: "tan",
+          ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_ATAN: "atan", ca.OP_EXP: "exp",
+          ca.OP_LOG: "log", ca.OP_FABS: "fabs", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil",
+          ca.OP_SINH: "sinh", ca.OP_COSH: "cosh", ca.OP_TANH: "tanh", ca.OP_ASINH: "asinh",
+          ca.OP_ACOSH: "acosh", ca.OP_ATANH: "atanh", ca.OP_ERF: "erf", ca.OP_SIGN: "smic_sign",
+          ca.OP_LOG1P: "log1p", ca.OP_EXPM1: "expm1"}
+_LIBM2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax",
+          ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod", ca.OP_COPYSIGN: "copysign",
+          ca.OP_HYPOT: "hypot"}
+
+
+class LaneEmitError(ValueError):
+    """An SX operation the lane emitter does not know (the message names it)."""
+
+
+def lane_symbol(symbol: str, width: int) -> str:
+    """C symbol of the lane form of generated function ``symbol``."""
+    return f"{symbol}_lanes{width}"
+
+
+def lane_name(name: str, width: int) -> str:
+    """Function-table name of the lane form of ``name`` (a dot: never a CasADi name)."""
+    return f"{name}.lanes{width}"
+
+
+def _op_name(op: int) -> str:
+    for n in dir(ca):
+        if n.startswith("OP_") and getattr(ca, n) == op:
+            return n
+    return str(op)
+
+
+def _body(fn: ca.Function, width: int) -> list[str]:
+    """Statements of the lane body of SX function ``fn`` (work variables ``w<i>``)."""
+    out = []
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        o = fn.instruction_output(k)
+        i = fn.instruction_input(k)
+        if op == ca.OP_INPUT:
+            out.append(f"SMIC_LOAD(w{o[0]}, arg[{i[0]}] + {i[1] * width});")
+        elif op == ca.OP_OUTPUT:
+            out.append(f"SMIC_STORE(res[{o[0]}] + {o[1] * width}, w{i[0]});")
+        elif op == ca.OP_CONST:
+            c = float(fn.instruction_constant(k))
+            out.append(f"w{o[0]} = SMIC_SPLAT({c.hex()});  /* {c!r} */")
+        elif op == ca.OP_PARAMETER:  # pragma: no cover - SX functions here have no free params
+            raise LaneEmitError(f"{fn.name()}: free parameter in instruction {k}")
+        elif op in _BINARY:
+            out.append(f"w{o[0]} = " + _BINARY[op].format(f"w{i[0]}", f"w{i[1]}") + ";")
+        elif op in _UNARY:
+            out.append(f"w{o[0]} = " + _UNARY[op].format(f"w{i[0]}") + ";")
+        elif op in _MASK:
+            out.append(f"w{o[0]} = SMIC_B2D(" + _MASK[op].format(f"w{i[0]}", f"w{i[1]}")
+                       + ");")
+        elif op == ca.OP_IF_ELSE_ZERO:
+            # (c ? y : 0): y where c != 0 (NaN counts as true, as in C), +0.0 elsewhere
+            out.append(f"w{o[0]} = SMIC_SELECT(w{i[0]} != 0., w{i[1]});")
+        elif op in _LIBM1:
+            out.append(f"SMIC_MAP1(w{o[0]}, {_LIBM1[op]}, w{i[0]});")
+        elif op in _LIBM2:
+            out.append(f"SMIC_MAP2(w{o[0]}, {_LIBM2[op]}, w{i[0]}, w{i[1]});")
+        else:
+            raise LaneEmitError(f"{fn.name()}: SX operation {_op_name(op)} (instruction {k}) "
+                                "has no lane form; add it to smic_codegen.lanes")
+    return out
+
+
+_PRELUDE = r"""#include <math.h>
+#include <string.h>
+
+#ifndef SMIC_LANES_PRELUDE
+#define SMIC_LANES_PRELUDE
+/* lanes as GCC/Clang vectors; loads and stores by memcpy (no alignment assumed) */
+typedef double smic_v2 __attribute__((vector_size(16)));
+typedef double smic_v4 __attribute__((vector_size(32)));
+typedef double smic_v8 __attribute__((vector_size(64)));
+typedef long long smic_m2 __attribute__((vector_size(16)));
+typedef long long smic_m4 __attribute__((vector_size(32)));
+typedef long long smic_m8 __attribute__((vector_size(64)));
+#define SMIC_LOAD(v, p) memcpy(&(v), (p), sizeof(v))
+#define SMIC_STORE(p, v) memcpy((p), &(v), sizeof(v))
+/* CasADi's casadi_sign */
+static inline double smic_sign(double x) { return x < 0 ? -1 : x > 0 ? 1 : x; }
+#endif
+"""
+
+_WIDTH_MACROS = r"""
+#undef SMIC_V
+#undef SMIC_M
+#undef SMIC_SPLAT
+#undef SMIC_B2D
+#undef SMIC_SELECT
+#undef SMIC_MAP1
+#undef SMIC_MAP2
+#define SMIC_V smic_v{W}
+#define SMIC_M smic_m{W}
+#define SMIC_SPLAT(c) ((SMIC_V){{{splat}}})
+/* a comparison mask (-1 / 0 per lane) as exactly 1.0 / 0.0 */
+#define SMIC_B2D(mask) ((SMIC_V)((SMIC_M)(mask) & (SMIC_M)SMIC_SPLAT(1.0)))
+#define SMIC_SELECT(mask, y) ((SMIC_V)((SMIC_M)(mask) & (SMIC_M)(y)))
+#define SMIC_MAP1(o, f, a) do {{ for (int l_ = 0; l_ < {W}; ++l_) (o)[l_] = f((a)[l_]); }} while (0)
+#define SMIC_MAP2(o, f, a, b) \
+  do {{ for (int l_ = 0; l_ < {W}; ++l_) (o)[l_] = f((a)[l_], (b)[l_]); }} while (0)
+"""
+
+
+def _clones(width: int) -> str:
+    clones = _CLONES.get(width)
+    if not clones:
+        return ""
+    quoted = ", ".join(f'"{c}"' for c in clones)
+    return (f"#if defined(__x86_64__) && defined(__GNUC__) && !defined(SMIC_NO_CLONES)\n"
+            f"__attribute__((target_clones({quoted})))\n#endif\n")
+
+
+def lane_c(functions: list[ca.Function], prefix_banner: str = "") -> tuple[str, str]:
+    """C source and header of the lane forms of ``functions`` at every width of :data:`WIDTHS`.
+
+    Parameters
+    ----------
+    functions : list of casadi.Function
+        SX functions with their final (symbol) names, exactly as given to CasADi's code
+        generator for the scalar C.
+
+    Returns
+    -------
+    (str, str)
+        The C text and the header text.
+    """
+    c = [prefix_banner, _PRELUDE]
+    h = [prefix_banner, "#ifdef __cplusplus\nextern \"C\" {\n#endif"]
+    for width in WIDTHS:
+        c.append(_WIDTH_MACROS.format(W=width, splat=", ".join(["(c)"] * width)))
+        for fn in functions:
+            sym = lane_symbol(fn.name(), width)
+            nw = fn.sz_w()
+            body = _body(fn, width)
+            sig = f"int {sym}(const double** arg, double** res, int* iw, double* w, int mem)"
+            c += [f"/* lane form ({width} runs per call) of {fn.name()}: {fn.n_instructions()} "
+                  "SX instructions */", _clones(width) + sig + " {",
+                  "  (void)iw; (void)w; (void)mem;"]
+            if nw:
+                c.append("  SMIC_V " + ", ".join(f"w{j}" for j in range(nw)) + ";")
+            c += ["  " + s for s in body] + ["  return 0;", "}", ""]
+            c += [f"int {sym}_work(int* sz_arg, int* sz_res, int* sz_iw, int* sz_w) {{",
+                  f"  if (sz_arg) *sz_arg = {fn.n_in()};", f"  if (sz_res) *sz_res = {fn.n_out()};",
+                  "  if (sz_iw) *sz_iw = 0;", "  if (sz_w) *sz_w = 0;", "  return 0;", "}", ""]
+            h += [sig + ";",
+                  f"int {sym}_work(int* sz_arg, int* sz_res, int* sz_iw, int* sz_w);"]
+    h.append("#ifdef __cplusplus\n}\n#endif\n")
+    return "\n".join(c), "\n".join(h)
