@@ -100,7 +100,7 @@ def _body(fn: ca.Function, width: int) -> list[str]:
         elif op in _UNARY:
             out.append(f"w{o[0]} = " + _UNARY[op].format(f"w{i[0]}") + ";")
         elif op in _MASK:
-            out.append(f"w{o[0]} = SMIC_B2D(" + _MASK[op].format(f"w{i[0]}", f"w{i[1]}")
+            out.append(f"w{o[0]} = SMIC_B2D(" + _MASK[op].format(*(f"w{j}" for j in i))
                        + ");")
         elif op == ca.OP_IF_ELSE_ZERO:
             # (c ? y : 0): y where c != 0 (NaN counts as true, as in C), +0.0 elsewhere
