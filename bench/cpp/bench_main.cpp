@@ -276,6 +276,8 @@ int main(int argc, char** argv) {
   try {
     // every generated function, on the scenario state in contact
     for (int fi = 0; fi < model.n_functions; ++fi) {
+      // lane forms take W-fold inputs the fixture does not hold (measured as sweeps instead)
+      if (std::string(model.functions[fi].name).find(".lanes") != std::string::npos) continue;
       make_fn_ctx(model, fx, fi);  // fail early (missing or mis-sized inputs)
       reg.add("fn/" + std::string(model.functions[fi].name),
               [&model, &fx, fi] { return make_fn_ctx(model, fx, fi); },
