@@ -18,6 +18,16 @@ string(REPLACE "\n" ";" SMIC_MODELS "${_models}")
 set(SMIC_MODELS "${SMIC_MODELS}" CACHE INTERNAL "registered models")
 message(STATUS "smic: models ${SMIC_MODELS}")
 
+# The lane forms of the stage functions (codegen/smic_codegen/lanes.py; smic.sweep(lanes=...)):
+# off by default, they triple the generated C of the built-ins (three clones per width) and the
+# package build time.  pip install . -Ccmake.define.SMIC_LANES=ON (bench/README.md).
+option(SMIC_LANES "Generate and compile the built-ins' lane forms (sweeps, bench)" OFF)
+set(_lanes_arg "")
+if(SMIC_LANES)
+  set(_lanes_arg "--lanes")
+endif()
+message(STATUS "smic: lane forms of the built-ins ${SMIC_LANES}")
+
 file(GLOB_RECURSE _codegen_py CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/smic_codegen/*.py")
 set(_hot "")
 set(_terms "")
@@ -28,18 +38,20 @@ foreach(m IN LISTS SMIC_MODELS)
   list(APPEND _hot "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c")
   list(APPEND _terms "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c")
   list(APPEND _entries "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c")
-  list(APPEND _lanes "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c")
+  if(SMIC_LANES)
+    list(APPEND _lanes "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c")
+    list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.h")
+  endif()
   list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c"
        "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.h"
-       "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c"
-       "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.h"
+       "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c"
        "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.h" "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.h"
        "${SMIC_GEN_DIR}/${m}/manifest.json")
 endforeach()
 add_custom_command(
   OUTPUT ${_outputs}
   COMMAND "${CMAKE_COMMAND}" -E env "PYTHONPATH=${_pypath}"
-          "${Python_EXECUTABLE}" -m smic_codegen --out "${SMIC_GEN_DIR}"
+          "${Python_EXECUTABLE}" -m smic_codegen --out "${SMIC_GEN_DIR}" ${_lanes_arg}
   DEPENDS ${_codegen_py}
   COMMENT "smic: generating model code with CasADi"
   VERBATIM)
@@ -57,7 +69,9 @@ add_dependencies(smic_generated smic_codegen)
 set_source_files_properties(${_hot} ${_terms} ${_entries} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno")
 # the lane forms (codegen/smic_codegen/lanes.py): the same flags, and no a*b+c contraction in
 # their AVX-512 / AVX2 clones, so they perform exactly the scalar code's operations
-set_source_files_properties(${_lanes} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno;-ffp-contract=off")
+if(SMIC_LANES)
+  set_source_files_properties(${_lanes} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno;-ffp-contract=off")
+endif()
 # each model directory holds its headers; the ABI header is shared with the core
 set(_gen_dirs "")
 foreach(m IN LISTS SMIC_MODELS)

@@ -1,10 +1,14 @@
 """Lanes: W runs per generated call (smic_codegen.lanes, cpp/src/lanes.cpp).
 
 A lane run equals ``smic.simulate`` of the same config bit for bit — built-in and user models,
-every lane width, lanes whose runs fail or end at different steps (so a lane takes the next run
-while the others go on), mixed integrators (runs grouped per lane form) and the zero-order hold.
-The emitter itself is checked operation by operation against CasADi's scalar C, and a mutated
-emitter is shown to fail that check.  Cost: about 10 s (two small C compiles, short runs).
+lanes whose runs fail or end at different steps (so a lane takes the next run while the others
+go on), mixed integrators (runs grouped per lane form) and the zero-order hold.  The lane forms
+are off by default (the package build, ``smic.compile_model``); CI builds them for the small
+user model arm3 (``compile_model(spec, lanes=True)``: this CPU's native width), and the
+built-ins' tests run only in a build with ``-Ccmake.define.SMIC_LANES=ON``.  The emitter itself
+is checked operation by operation, at every width, against CasADi's scalar C, and a mutated
+emitter is shown to fail that check.  Cost: about 25 s (the arm3 lane build, two small C
+compiles, short runs).
 """
 
 from __future__ import annotations
@@ -18,13 +22,22 @@ import numpy as np
 import pytest
 
 import smic
-from smic import ConfigError
+from smic import ConfigError, _core
 
 pd = pytest.importorskip("pandas")
 ca = pytest.importorskip("casadi")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
 WIDTHS = (1, 2, 4, 8)
+builtin_lanes = pytest.mark.skipif(
+    not _core.get_model("model1").lane_widths,
+    reason="the built-ins' lane forms are not built (pip install . -Ccmake.define.SMIC_LANES=ON)")
+
+
+@pytest.fixture(scope="module")
+def arm3_lanes():
+    """arm3 with its lane forms (this CPU's width), compiled into the test cache."""
+    return smic.compile_model(EXAMPLES / "arm3_on_flexible_base.toml", lanes=True)
 
 # model-1 points that end at different steps: three lengths, two divergences (the stiff spring
 # at a large dt fails at a step that depends on dt), three integrators and a zero-order hold
@@ -62,6 +75,7 @@ def _check_equals_simulate(base, points, lanes):
     return df
 
 
+@builtin_lanes
 def test_model1_lanes_equal_single_runs_bitwise():
     base = smic.scenario("model1-wall").replace({"sim.record_every": 2})
     frames = [_check_equals_simulate(base, MODEL1_POINTS, w) for w in WIDTHS]
@@ -74,6 +88,7 @@ def test_model1_lanes_equal_single_runs_bitwise():
         pd.testing.assert_frame_equal(f[cols], frames[0][cols], check_exact=True)
 
 
+@builtin_lanes
 def test_model2_lanes_equal_single_runs_bitwise():
     base = smic.scenario("model2-wall").replace({"sim.record_every": 5})
     points = [{"sim.t_final": t} for t in (0.01, 0.03, 0.02, 0.015, 0.025)]
@@ -81,22 +96,63 @@ def test_model2_lanes_equal_single_runs_bitwise():
         _check_equals_simulate(base, points, w)
 
 
-def test_user_model_lanes_equal_single_runs_bitwise():
+def test_user_model_lanes_equal_single_runs_bitwise(arm3_lanes):
+    width = int(_core.native_lane_width())
+    assert list(_core.get_model(arm3_lanes.name).lane_widths) == [width]
     base = smic.load_config(EXAMPLES / "arm3_wall.toml").replace({"sim.record_every": 4})
-    points = [{"sim.t_final": t} for t in (0.01, 0.04, 0.02)]
-    points.append({"sim.t_final": 0.2, "sim.dt": 0.02})  # far too coarse: fails
-    for w in (2, 8):
-        _check_equals_simulate(base, points, w)
+    points = [{"sim.t_final": 0.01}, {"sim.t_final": 0.2, "sim.dt": 0.02},  # too coarse: fails
+              {"sim.t_final": 0.04, "sim.integrator": "heun"}, {"sim.t_final": 0.02},
+              {"sim.t_final": 0.03, "controller.k_s": 1.0}, {"sim.t_final": 0.015},
+              {"sim.t_final": 0.025, "sim.control_period": 0.0012}]
+    points += [{"sim.t_final": 0.005 * (k + 1)} for k in range(width + 1 - len(points))]
+    df = _check_equals_simulate(base, points, width)
+    assert sorted(set(df["status"])) == ["ok", "state bound exceeded"]  # one run fails
+    auto = smic.sweep(base, points=[{"sim.t_final": 0.01}], progress=False)
+    assert auto.attrs["lanes"] == width  # "auto": the model's lane form
 
 
-def test_bad_lanes_name_the_value_and_the_choices():
+def test_lanes_build_only_when_asked_and_a_cached_lane_build_serves(arm3_lanes, tmp_path):
+    spec = EXAMPLES / "arm3_on_flexible_base.toml"
+    from smic.compile import is_cached
+
+    assert is_cached(spec, lanes=True)
+    # lanes=False loads the cached lane build (no second build), the same model hash
+    plain = smic.compile_model(spec)
+    assert list(_core.get_model(plain.name).lane_widths) == [_core.native_lane_width()]
+    base = smic.load_config(EXAMPLES / "arm3_wall.toml").replace({"sim.t_final": 0.004})  # (its model_file: the lane build)
+    # a fresh cache: no lane forms unless asked; "auto" runs one at a time, a width says how
+    fresh = smic.compile_model(spec, cache=tmp_path)
+    assert list(_core.get_model(fresh.name).lane_widths) == []
+    assert fresh.manifest["content_hash"] == arm3_lanes.manifest["content_hash"]
+    df = smic.sweep(base, points=[{"sim.t_final": 0.004}], progress=False)
+    assert df.attrs["lanes"] == 1 and list(df["status"]) == ["ok"]
+    with pytest.raises(ConfigError, match=r"lanes = 4: model arm3 has no lane forms \(compile "
+                                          r"it with smic.compile_model\(spec, lanes=True\)"):
+        smic.sweep(base, points=[{"sim.t_final": 0.004}], lanes=4, progress=False)
+    with pytest.raises(ConfigError, match="lanes = 'yes'"):
+        smic.compile_model(spec, cache=tmp_path, lanes="yes")
+    smic.compile_model(spec)  # the lane build again for the other tests of this process
+
+
+def test_builtins_without_lanes_say_how_to_build_them():
+    if _core.get_model("model1").lane_widths:
+        pytest.skip("this build has the built-ins' lane forms")
+    cfg = smic.scenario("model1-wall").replace({"sim.t_final": 0.002})
+    assert smic.sweep(cfg, grid={"plant.k": [1000.0]}, progress=False).attrs["lanes"] == 1
+    with pytest.raises(ConfigError, match=r"model model1 has no lane forms .*"
+                                          r"-Ccmake.define.SMIC_LANES=ON"):
+        smic.sweep(cfg, grid={"plant.k": [1000.0]}, lanes=8, progress=False)
+
+
+def test_bad_lanes_name_the_value_and_the_choices(arm3_lanes):
     cfg = smic.scenario("model1-wall").replace({"sim.t_final": 0.002})
     for bad in (0, -4, "fast", 2.0, True):
         with pytest.raises(ConfigError, match="lanes = "):
             smic.sweep(cfg, grid={"plant.k": [1000.0]}, lanes=bad, progress=False)
-    with pytest.raises(ConfigError, match=r"lanes = 3: model model1 has lane forms of width "
-                                          r"2, 4, 8"):
-        smic.sweep(cfg, grid={"plant.k": [1000.0]}, lanes=3, progress=False)
+    base = smic.load_config(EXAMPLES / "arm3_wall.toml").replace({"sim.t_final": 0.002})
+    with pytest.raises(ConfigError, match=rf"lanes = 3: model arm3 has lane forms of width "
+                                          rf"{_core.native_lane_width()} \(or 1"):
+        smic.sweep(base, points=[{"sim.t_final": 0.002}], lanes=3, progress=False)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -14,6 +14,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m smic_codegen", description=__doc__)
     ap.add_argument("--out", help="output directory (the build tree)")
     ap.add_argument("--models", nargs="*", default=["all"], help="model names (default: all)")
+    ap.add_argument("--lanes", action="store_true",
+                    help="also the lane forms of the stage functions (cmake -DSMIC_LANES=ON)")
     ap.add_argument("--list", action="store_true", help="print the registered models and exit")
     ap.add_argument("--print-sources", action="store_true",
                     help="print the generated C sources, one per line (for CMake)")
@@ -27,7 +29,7 @@ def main(argv=None) -> int:
     if unknown:
         ap.error(f"unknown model(s) {unknown}; registered: {sorted(MODELS)}")
     t0 = time.perf_counter()
-    sources = generate(a.out, a.models)
+    sources = generate(a.out, a.models, lanes=a.lanes)
     if a.print_sources:
         print("\n".join(str(s) for s in sources))
     else:

@@ -107,11 +107,14 @@ def manifest_of(fs: FunctionSet) -> dict:
         # the plain-data description the model was generated from (smic.Model.spec)
         **({"spec": d.spec.flattened().to_dict()} if getattr(d, "spec", None) is not None else {}),
         "codegen_options": CODEGEN_OPTIONS,
-        # lane forms (W runs per call, inputs and outputs [k * W + l]) of the stage functions;
-        # in the C function table, not in "functions" (they take W-fold inputs)
-        "lanes": {"widths": list(WIDTHS),
-                  "functions": [g.name for g in fs.functions if g.lanes]},
     }
+
+
+def lanes_manifest(fs: FunctionSet, widths) -> dict:
+    """The manifest's ``lanes``: the lane forms (W runs per call, inputs and outputs
+    ``[k * W + l]``) of the stage functions, in the C function table, not in "functions" (they
+    take W-fold inputs).  ``widths`` empty: none were generated."""
+    return {"widths": list(widths), "functions": [g.name for g in fs.functions if g.lanes]}
 
 
 ABI_DIR = Path(__file__).resolve().parent / "abi"
@@ -185,7 +188,8 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     version-tagged ``smic_model_entry_v<ABI>`` the core looks up with ``dlsym``.
     """
     lines = [banner.rstrip("\n"), f'#include "{ABI_HEADER}"',
-             *[f'#include "{stem}.h"' for stem in (*source_stems(name), lanes_stem(name))], ""]
+             *[f'#include "{stem}.h"' for stem in source_stems(name)],
+             *([f'#include "{lanes_stem(name)}.h"'] if manifest["lanes"]["widths"] else []), ""]
     rows = []
     for f in manifest["functions"]:
         sym = f["symbol"]
@@ -258,11 +262,24 @@ class GeneratedModel:
     manifest: dict
 
 
-def generate_model(desc, out: str | Path) -> GeneratedModel:
+def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> GeneratedModel:
     """Generate one model description into ``out/<name>/`` (hot, terms, entry C + manifest).
 
     The one code path of the build (every registered model) and of
     :func:`smic.compile_model` (a user model at run time).
+
+    Parameters
+    ----------
+    lanes : sequence of int
+        Lane widths to generate the stage functions' lane forms at (``smic_<name>_lanes.c``,
+        compiled with ``LANE_FLAGS``); empty (the default): none, and no lane file.
+    clones : bool
+        Per width, AVX-512 / AVX2 / portable bodies chosen at load time
+        (:func:`smic_codegen.lanes.lane_c`).
+
+    The manifest's ``content_hash`` covers the scalar code and the manifest without its
+    ``lanes`` entry: the lane forms are equal to the scalar code bit for bit, so a model has
+    one hash whether or not they were built.
     """
     out = Path(out)
     name = desc.name
@@ -282,15 +299,17 @@ def generate_model(desc, out: str | Path) -> GeneratedModel:
     hot_stem, hot2_stem, terms_stem = source_stems(name)
     for stem, fns in ((hot_stem, halves[0]), (hot2_stem, halves[1]), (terms_stem, rest)):
         texts[stem] = _generate_c(mdir, stem, fns)
-    # lane forms from the very Function objects the scalar C was generated from
-    lane_fns = {g.name for g in fs.functions if g.lanes}
-    texts[lanes_stem(name)] = lane_c([f for f in hot if f.name()[len(prefix):] in lane_fns])
     manifest = manifest_of(fs)
     digest = hashlib.sha256()
     for stem in sorted(texts):
         digest.update(texts[stem][0].encode())
     digest.update(json.dumps(manifest, sort_keys=True).encode())
     manifest["content_hash"] = digest.hexdigest()
+    manifest["lanes"] = lanes_manifest(fs, lanes)
+    if lanes:  # from the very Function objects the scalar C was generated from
+        lane_fns = set(manifest["lanes"]["functions"])
+        texts[lanes_stem(name)] = lane_c([f for f in hot if f.name()[len(prefix):] in lane_fns],
+                                         widths=lanes, clones=clones)
     banner = (f"/* smic generated code for model '{name}' (codegen {__version__}, "
               f"CasADi {ca.__version__}, hash {manifest['content_hash'][:16]}). "
               "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
@@ -306,8 +325,11 @@ def generate_model(desc, out: str | Path) -> GeneratedModel:
     return GeneratedModel(name, mdir, sources, manifest)
 
 
-def generate(out: str | Path, models=None) -> list[Path]:
+def generate(out: str | Path, models=None, lanes: bool = False) -> list[Path]:
     """Generate all (or the named) built-in models into ``out``; return the written C sources.
+
+    ``lanes``: also their lane forms at every width of :data:`smic_codegen.lanes.WIDTHS`, with
+    load-time clones (``cmake -DSMIC_LANES=ON``).
 
     Besides the per-model files, writes ``out/registry_table.inc``: the list of the built-ins'
     entry functions that ``cpp/src/registry.cpp`` includes.
@@ -317,7 +339,7 @@ def generate(out: str | Path, models=None) -> list[Path]:
     names = list(MODELS) if not models or models == ["all"] else list(models)
     sources, decls, table = [], [], []
     for name in names:
-        g = generate_model(get(name), out)
+        g = generate_model(get(name), out, lanes=WIDTHS if lanes else ())
         sources += g.sources
         decls.append(f"const smic_model_entry* smic_{name}_model_entry(void);")
         table.append(f"  &smic_{name}_model_entry,")

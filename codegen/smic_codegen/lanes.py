@@ -22,9 +22,12 @@ The functions keep CasADi's calling convention (``int f(const double** arg, doub
 int* iw, double* w, int mem)``, returning 0) and need no work vectors: every work variable is
 a local the compiler keeps in registers where it can.
 
-Widths: ``WIDTHS``; the wider ones carry ``target_clones`` so that one object holds an AVX-512,
-an AVX2 and a portable (SSE2) body, chosen by the loader at run time (GCC ifunc).  The portable
-build stays portable: the default clone uses only the baseline instruction set.
+Targets: the built-ins (``cmake -DSMIC_LANES=ON``) carry every width of ``WIDTHS``, the wider
+ones with ``target_clones`` so that one object holds an AVX-512, an AVX2 and a portable (SSE2)
+body, chosen by the loader at run time (GCC ifunc); the portable build stays portable.  A user
+model (``smic.compile_model(spec, lanes=True)``) carries one width, the compiling CPU's
+(``smic.compile._lane_target``), without clones: a third of the compile time of three bodies, and the
+cache key holds the width, so another CPU builds its own.
 """
 
 from __future__ import annotations
@@ -154,8 +157,8 @@ _WIDTH_MACROS = r"""
 """
 
 
-def _clones(width: int) -> str:
-    clones = _CLONES.get(width)
+def _clones(width: int, clones: bool) -> str:
+    clones = _CLONES.get(width) if clones else None
     if not clones:
         return ""
     quoted = ", ".join(f'"{c}"' for c in clones)
@@ -163,14 +166,21 @@ def _clones(width: int) -> str:
             f"__attribute__((target_clones({quoted})))\n#endif\n")
 
 
-def lane_c(functions: list[ca.Function], prefix_banner: str = "") -> tuple[str, str]:
-    """C source and header of the lane forms of ``functions`` at every width of :data:`WIDTHS`.
+def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
+           clones: bool = True) -> tuple[str, str]:
+    """C source and header of the lane forms of ``functions`` at each of ``widths``.
 
     Parameters
     ----------
     functions : list of casadi.Function
         SX functions with their final (symbol) names, exactly as given to CasADi's code
         generator for the scalar C.
+    widths : sequence of int
+        Lane widths, each one of :data:`WIDTHS`.
+    clones : bool
+        AVX-512 / AVX2 / portable bodies per width chosen at load time (the built-ins);
+        False: one body per width, for the flags the file is compiled with
+        (``smic.compile.LANE_TARGET_FLAGS``; user models).
 
     Returns
     -------
@@ -179,7 +189,10 @@ def lane_c(functions: list[ca.Function], prefix_banner: str = "") -> tuple[str, 
     """
     c = [prefix_banner, _PRELUDE]
     h = [prefix_banner, "#ifdef __cplusplus\nextern \"C\" {\n#endif"]
-    for width in WIDTHS:
+    bad = [w for w in widths if w not in WIDTHS]
+    if bad or not widths:
+        raise ValueError(f"widths = {list(widths)!r}: expected one or more of {list(WIDTHS)}")
+    for width in widths:
         c.append(_WIDTH_MACROS.format(W=width, splat=", ".join(["(c)"] * width)))
         for fn in functions:
             sym = lane_symbol(fn.name(), width)
@@ -187,7 +200,7 @@ def lane_c(functions: list[ca.Function], prefix_banner: str = "") -> tuple[str, 
             body = _body(fn, width)
             sig = f"int {sym}(const double** arg, double** res, int* iw, double* w, int mem)"
             c += [f"/* lane form ({width} runs per call) of {fn.name()}: {fn.n_instructions()} "
-                  "SX instructions */", _clones(width) + sig + " {",
+                  "SX instructions */", _clones(width, clones) + sig + " {",
                   "  (void)iw; (void)w; (void)mem;"]
             if nw:
                 c.append("  SMIC_V " + ", ".join(f"w{j}" for j in range(nw)) + ";")

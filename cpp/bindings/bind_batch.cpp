@@ -228,7 +228,8 @@ void bind_batch(py::module_& m) {
           },
           py::arg("threads"), py::arg("lanes") = 1,
           "Submit the runs to the pool; returns immediately.  `lanes` >= 2: runs in lockstep "
-          "through the lane form of that width; 0: the CPU's widest; 1: one run at a time.")
+          "through the lane form of that width; 0: the model's widest the CPU runs natively, else "
+          "1; 1: one run at a time.")
       .def_property_readonly("lanes", &smic::BatchJob::lanes)
       .def("wait", &wait, py::arg("timeout") = -1.0, py::arg("poll") = 0.05,
            py::arg("progress") = py::none(),

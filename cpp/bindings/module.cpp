@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "smic/data.hpp"
+#include "smic/lanes.hpp"
 #include "smic/model.hpp"
 #include "smic/step.hpp"
 
@@ -115,6 +116,10 @@ PYBIND11_MODULE(_core, m) {
   m.def("list_models", &smic::list_models,
         "Names of the registered models: the built-ins, then runtime models in load order.");
   m.def("is_builtin_model", &smic::is_builtin_model, py::arg("name"));
+  m.def("native_lane_width", &smic::native_lane_width,
+        "The widest lanes this CPU runs natively: 8 with AVX-512F, 4 with AVX2, else 2.");
+  m.def("auto_lane_width", &smic::auto_lane_width, py::arg("model"),
+        "smic.sweep(lanes='auto'): the model's widest lane form the CPU runs natively, else 1.");
   m.attr("MODEL_ABI_VERSION") = SMIC_MODEL_ABI_VERSION;
   {  // provenance: how this core and the built-in models' generated C were compiled
     py::dict info;
@@ -136,6 +141,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("nslow", &smic::Model::nslow)
       .def_readonly("m", &smic::Model::m)
       .def_readonly("nx", &smic::Model::nx)
+      .def_property_readonly("lane_widths", &smic::lane_widths,
+                             "widths of the lane forms the model carries (empty: none)")
       .def_readonly("naux", &smic::Model::naux)
       .def_readonly("np", &smic::Model::np)
       .def_readonly("npc", &smic::Model::npc)

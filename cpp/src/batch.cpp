@@ -76,8 +76,8 @@ void BatchJob::add(RunConfig run) {
 void BatchJob::start(int threads, int lanes) {
   if (started_) throw std::logic_error("BatchJob.start: already started");
   if (threads < 1) throw std::invalid_argument("threads must be >= 1");
-  if (lanes < 0) throw std::invalid_argument("lanes must be >= 0 (0: the CPU's widest)");
-  if (lanes == 0) lanes = native_lane_width();
+  if (lanes < 0) throw std::invalid_argument("lanes must be >= 0 (0: auto_lane_width)");
+  if (lanes == 0) lanes = auto_lane_width(model_);
   if (lanes > 1) {
     const std::vector<int> have = lane_widths(model_);
     if (std::find(have.begin(), have.end(), lanes) == have.end()) {

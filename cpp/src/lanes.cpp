@@ -34,6 +34,13 @@ int native_lane_width() {
   return 2;
 }
 
+int auto_lane_width(const Model& model) {
+  int best = 1;
+  for (int w : lane_widths(model))
+    if (w <= native_lane_width()) best = w;
+  return best;
+}
+
 int rhs_variant(const Data& d) {
   return d.plant == PlantVariant::kRigid ? 1 : (d.nominal ? 2 : 0);
 }

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "smic/lanes.hpp"
 #include "smic/model.hpp"
 
 namespace smic {
@@ -173,7 +174,7 @@ const Model* find_runtime(const std::string& name) {  // caller holds g_mutex
 }
 
 std::string content_hash(const std::string& manifest) {
-  // the manifest ends with "content_hash": "<hex>" (emit.py); enough to tell two builds apart
+  // the manifest holds "content_hash": "<hex>" (emit.py); enough to tell two builds apart
   const std::string key = "\"content_hash\": \"";
   const auto pos = manifest.rfind(key);
   return pos == std::string::npos ? manifest : manifest.substr(pos + key.size(), 64);
@@ -240,8 +241,12 @@ const Model& load_model_library(const std::string& path) {
     throw std::invalid_argument("model library " + path + ": '" + model.name +
                                 "' is the name of a built-in model; choose another name");
   std::lock_guard<std::mutex> lock(g_mutex);
+  // the same build loaded again: the loaded one (the content hash leaves the lane forms out,
+  // so a build that adds them replaces one without)
   if (const Model* old = find_runtime(model.name))
-    if (content_hash(old->manifest) == content_hash(model.manifest)) return *old;
+    if (content_hash(old->manifest) == content_hash(model.manifest) &&
+        lane_widths(*old) == lane_widths(model))
+      return *old;
   runtime().push_back(std::move(model));
   handle.release();  // never unloaded: results, Data and other threads may still run its code
   return runtime().back();

@@ -29,6 +29,7 @@ import hashlib
 import json
 import logging
 import os
+import platform
 import secrets
 import shlex
 import shutil
@@ -57,6 +58,9 @@ SHARED_FLAGS = ("-fPIC", "-DSMIC_MODEL_SHARED")
 #: extra flags of the lane-form file (``*_lanes.c``, as codegen/CMakeLists.txt): no a*b+c
 #: contraction in its AVX2 / AVX-512 clones, so lanes equal the scalar code bit for bit
 LANE_FLAGS = ("-ffp-contract=off",)
+#: per lane width, the instruction set a user model's lane file is compiled for (one body, no
+#: load-time clones; width 2: the baseline, SSE2 on x86-64 and NEON on AArch64)
+LANE_TARGET_FLAGS = {2: (), 4: ("-mavx2",), 8: ("-mavx512f",)}
 
 
 class CompileError(SmicError, RuntimeError):
@@ -177,8 +181,22 @@ def _config_only_keys(spec) -> list[str]:
     return [k for k in d if k in {*DOCUMENT_KEYS, *TOP_LEVEL, *SECTIONS} - description]
 
 
-def build_key(spec) -> tuple[str, dict]:
-    """The cache key of a description (hex SHA-256) and the record it hashes."""
+def _lane_target() -> dict:
+    """The lane forms ``compile_model(..., lanes=True)`` builds on this CPU: its widest native
+    width (``_core.native_lane_width()``) and the flags of that instruction set.  In the cache
+    key, so a CPU with other vector units builds its own entry."""
+    width = int(_core.native_lane_width())
+    if platform.machine().lower() not in ("x86_64", "amd64"):  # the -m flags are x86's
+        width = 2
+    return {"width": width, "flags": [*LANE_FLAGS, *LANE_TARGET_FLAGS[width]]}
+
+
+def build_key(spec, lanes: bool = False) -> tuple[str, dict]:
+    """The cache key of a description (hex SHA-256) and the record it hashes.
+
+    ``lanes``: the build with the lane forms (:func:`_lane_target`); without, the record (and
+    key) has no ``lanes`` entry.
+    """
     cmd, ident = _compiler(os.environ.get("CC"))
     record = {
         "spec": spec.flattened().to_dict(),  # URDF contents, not paths
@@ -189,6 +207,8 @@ def build_key(spec) -> tuple[str, dict]:
         "abi": int(_core.MODEL_ABI_VERSION),
         "smic": _smic_version(),
     }
+    if lanes:
+        record["lanes"] = _lane_target()
     text = json.dumps(record, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest(), record
 
@@ -312,7 +332,9 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:
         raise CompileError(f"cannot import the code generator ({exc}); smic.compile_model needs "
                            "casadi: pip install 'casadi>=3.6,<3.9'") from None
     try:
-        gen = generate_model(SpecDescription(spec), tmp / "src")
+        lane = record.get("lanes")
+        gen = generate_model(SpecDescription(spec), tmp / "src",
+                             lanes=(lane["width"],) if lane else (), clones=False)
     except (ValueError, KeyError, TypeError) as exc:
         raise ConfigError(f"model {spec.name}: code generation failed: {exc}") from exc
     t_gen = time.perf_counter() - t0
@@ -322,7 +344,7 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:
 
     def cc(pair):
         src, obj = pair
-        extra = LANE_FLAGS if src.stem.endswith("_lanes") else ()
+        extra = lane["flags"] if lane and src.stem.endswith("_lanes") else ()
         _run([*cmd, *C_FLAGS, *extra, *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)], tmp,
              f"compiling {src.name}")
 
@@ -350,7 +372,7 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:
 
 
 def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool = False,
-                  jobs: int | None = None):
+                  jobs: int | None = None, lanes: bool = False):
     """Generate, compile (or fetch from the cache) and load a user model.
 
     Parameters
@@ -364,6 +386,12 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     jobs : int, optional
         Parallel compiler processes (default: the number of CPUs, at most 4 — there are four
         C files).
+    lanes : bool
+        Also build the lane forms of the stage functions (``smic.sweep(..., lanes=...)``: W runs
+        per call, bit for bit the single runs) at this CPU's widest native width, ``W`` =
+        ``_core.native_lane_width()``: about twice the compile time.  False (the default) builds
+        none, but loads a cached build that has them if there is one (the same results; a
+        config's ``model_file`` then keeps the lanes of an earlier ``lanes=True``).
 
     Returns
     -------
@@ -386,10 +414,18 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     if _core.is_builtin_model(spec.name):
         raise ConfigError(f"name = {spec.name!r}: that is a built-in model; give the user model "
                           f"another name (built-ins: {', '.join(_builtins())})")
+    if not isinstance(lanes, bool):
+        raise ConfigError(f"lanes = {lanes!r}: expected True (also build the lane forms) or "
+                          "False")
     root = Path(cache).expanduser() if cache is not None else cache_dir()
-    key, record = build_key(spec)
+    lib = None
+    if not lanes and not force:  # a cached build with lane forms serves too
+        key, record = build_key(spec, lanes=True)
+        lib = _valid(_entry_dir(root, spec.name, key), key)
+    if lib is None:
+        key, record = build_key(spec, lanes=lanes)
     entry = _entry_dir(root, spec.name, key)
-    lib = None if force else _valid(entry, key)
+    lib = lib or (None if force else _valid(entry, key))
     if lib is None:
         with _locked(entry.with_name(entry.name + ".lock")):
             lib = None if force else _valid(entry, key)  # another process may have built it
@@ -433,12 +469,16 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     return register_loaded(Model(core))
 
 
-def is_cached(spec, cache: str | os.PathLike | None = None) -> bool:
-    """True if :func:`compile_model` would load ``spec`` from the cache without building it."""
+def is_cached(spec, cache: str | os.PathLike | None = None, lanes: bool = False) -> bool:
+    """True if :func:`compile_model` (with ``lanes``) would load ``spec`` from the cache without
+    building it."""
     spec = _as_spec(spec)
-    key, _ = build_key(spec)
     root = Path(cache).expanduser() if cache is not None else cache_dir()
-    return _valid(_entry_dir(root, spec.name, key), key) is not None
+    for with_lanes in ((True,) if lanes else (True, False)):
+        key, _ = build_key(spec, lanes=with_lanes)
+        if _valid(_entry_dir(root, spec.name, key), key) is not None:
+            return True
+    return False
 
 
 def _builtins() -> list[str]:

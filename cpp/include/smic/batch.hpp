@@ -59,7 +59,7 @@ class BatchJob {
   /// Submit `threads` worker tasks to the process-wide pool (grown as needed); returns at once.
   /// `lanes` >= 2: each worker advances that many runs in lockstep through the model's lane
   /// form (lanes.hpp; a lane whose run ends takes the next run of the queue); 1: one run at a
-  /// time; 0: `native_lane_width()`.  Results do not depend on it.
+  /// time; 0: `auto_lane_width(model)`.  Results do not depend on it.
   /// @throws std::invalid_argument for a width the model has no lane form of.
   void start(int threads, int lanes = 1);
   /// Lane width the job runs with (after `start`).

@@ -22,6 +22,10 @@ std::vector<int> lane_widths(const Model& model);
 /// (the generated lane objects carry one body per instruction set, chosen at load time).
 int native_lane_width();
 
+/// What lanes "auto" means for `model`: its widest lane form the CPU runs natively, else 1
+/// (no lane forms: the model was built without them).
+int auto_lane_width(const Model& model);
+
 /// Index of the plant variant `rhs` calls for `d` (0 flexible, 1 rigid, 2 nominal).
 int rhs_variant(const Data& d);
 

@@ -16,7 +16,7 @@ from ..exceptions import ConfigError
 from ..models import get_model
 from .dask import _run_dask
 from .designs import _grid_design, _points_design, _sample_design
-from .runner import _MAX_CHUNK, _STATUS, _check_paths, _lanes_code, _run_local, _sim_results
+from .runner import _MAX_CHUNK, _STATUS, _check_paths, _resolve_lanes, _run_local, _sim_results
 
 # ----------------------------------------------------------------------------------------------
 # the public entry point
@@ -91,9 +91,14 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     lanes : {"auto", 1, 2, 4, 8}
         Runs each worker thread advances in lockstep through the model's generated lane form
         (one call evaluates the closed loop of all of them with the CPU's vector units; a lane
-        whose run fails or ends takes the next run).  ``"auto"``: the widest the CPU runs
-        natively (8 with AVX-512, 4 with AVX2, else 2); ``1``: one run at a time.  Results
-        are bit for bit the same for every choice (``smic.simulate`` of the point's config).
+        whose run fails or ends takes the next run).  ``"auto"``: the widest lane form the
+        model carries that the CPU runs natively (8 with AVX-512, 4 with AVX2, else 2), else 1
+        (built without lane forms: the default of the package build and of
+        ``smic.compile_model``; never an error, never a compile); ``1``: one run at a time.
+        A width the model has no lane form of is a ConfigError saying how to build them
+        (``smic.compile_model(spec, lanes=True)``; the built-ins: ``pip install .
+        -Ccmake.define.SMIC_LANES=ON``).  Results are bit for bit the same for every choice
+        (``smic.simulate`` of the point's config); ``df.attrs["lanes"]`` is the width used.
 
     Returns
     -------
@@ -167,7 +172,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     threads = _positive_int("threads", threads)
     chunk_size = _positive_int("chunk_size", chunk_size)
     traj_every = _positive_int("trajectories", trajectories) or 0
-    _lanes_code(lanes)  # a bad value fails before any run
+    lanes_used = _resolve_lanes(lanes, _core.get_model(config.model))  # fails before any run
     _check_paths(config, design)
 
     bar = None
@@ -188,7 +193,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
             raw, interrupted = _run_local(config, design, range(design.n), threads=nthreads,
                                           chunk_size=min(chunk_size or _MAX_CHUNK, _MAX_CHUNK),
                                           traj_every=traj_every, bar=bar,
-                                          on_interrupt=on_interrupt, lanes=lanes)
+                                          on_interrupt=on_interrupt, lanes=lanes_used)
         else:
             nthreads = threads or 1
             raw, interrupted = _run_dask(config, design, client=client, threads=threads,
@@ -229,7 +234,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
                      for k, v in dataclasses.asdict(role_channels(model)).items()},
         "backend": backend,
         "threads": nthreads,
-        "lanes": lanes,
+        "lanes": lanes_used,
         "n_runs": int(design.n),
         "n_failed": int(np.sum(raw.status != _core.Status.OK)),
         "interrupted": bool(interrupted),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from .. import _core
 from ..analysis import metric_names
 from ..config import Config
 from ..exceptions import ConfigError
@@ -17,7 +18,7 @@ def _dask_task(base_dict, points, columns, options):
         # a user model: the worker compiles it, or (same machine/cache) loads the cached build
         from ..compile import compile_model
 
-        compile_model(options["model_spec"])
+        compile_model(options["model_spec"], lanes=options["model_lanes"])
     base = Config.from_dict(base_dict)
     design = _Design("points", list(columns), [list(c) for c in zip(*points)] if points
                      else [[] for _ in columns], {})
@@ -54,6 +55,8 @@ def _run_dask(base: Config, design: _Design, *, client, threads, chunk_size, tra
     m = get_model(base.model)
     if not m.builtin:  # workers are other processes: ship the description, not the name
         opts["model_spec"] = m.manifest.get("spec")
+        # with lane forms if the driver's build has them (the worker's CPU picks their width)
+        opts["model_lanes"] = bool(_core.get_model(m.name).lane_widths)
     bounds = [(a, min(n, a + size)) for a in range(0, n, size)]
     futures = {}
     for a, b in bounds:

@@ -149,14 +149,31 @@ def _sim_results(model, traj) -> list:
     return out
 
 
-def _lanes_code(lanes) -> int:
-    """``smic.sweep``'s ``lanes`` as the core's code (0: the CPU's widest lane form)."""
-    if lanes == "auto":
-        return 0
+def _resolve_lanes(lanes, core_model) -> int:
+    """``smic.sweep``'s ``lanes`` for ``core_model`` as a width (1: one run at a time).
+
+    "auto": the widest lane form the model carries that this CPU runs natively, else 1 (a
+    model built without lane forms; never an error, never a compile).  A width the model has
+    no lane form of is a ConfigError that says how to build them.
+    """
+    if isinstance(lanes, str) and lanes == "auto":
+        return int(_core.auto_lane_width(core_model))
     if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
         raise ConfigError(f"lanes = {lanes!r}: expected 'auto' or a lane width 1, 2, 4 or 8 "
                           "(1: one run at a time)")
-    return int(lanes)
+    have = list(core_model.lane_widths)
+    if lanes == 1 or lanes in have:
+        return int(lanes)
+    if not have:
+        how = ("the built-in models have them when smic is built with "
+               "`pip install . -Ccmake.define.SMIC_LANES=ON`" if
+               _core.is_builtin_model(core_model.name) else
+               f"compile it with smic.compile_model(spec, lanes=True)")
+        raise ConfigError(f"lanes = {lanes}: model {core_model.name} has no lane forms ({how}); "
+                          "lanes = 'auto' or 1 runs without them")
+    raise ConfigError(f"lanes = {lanes}: model {core_model.name} has lane forms of width "
+                      f"{', '.join(map(str, have))} (or 1: no lanes; 'auto': the widest this "
+                      "CPU runs natively)")
 
 
 def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, traj_every,
@@ -165,11 +182,11 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
 
     Pipeline: the calling thread prepares chunk k+1 (Python: config, prepare) while the pool
     runs chunk k with the GIL released; at most one chunk runs at a time, so the pool never
-    uses more than `threads` threads for this sweep.  `lanes`: :func:`_lanes_code`.
+    uses more than `threads` threads for this sweep.  `lanes`: :func:`_resolve_lanes`.
     """
-    lanes = _lanes_code(lanes)
     model = get_model(base.model)
     core_model = _core.get_model(base.model)
+    lanes = _resolve_lanes(lanes, core_model)
     channels = metric_channel_indices(model)
     builder = _Builder(base)
     n = len(indices)
@@ -190,7 +207,7 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
         tick(0)
 
     # small first chunk: the pool starts at once (with lanes: enough runs to fill them)
-    chunk = max(1, min(2 * threads * max(1, lanes or 8), chunk_size))
+    chunk = max(1, min(2 * threads * lanes, chunk_size))
     start = 0
     try:
         while start < n:
