@@ -25,6 +25,7 @@ import casadi as ca
 from . import __version__
 from .channels import roles
 from .function_set import FunctionSet, build
+from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
 
 #: pinned code-generation options (acados convention); written to the manifest
@@ -109,6 +110,13 @@ def manifest_of(fs: FunctionSet) -> dict:
     }
 
 
+def lanes_manifest(fs: FunctionSet, widths) -> dict:
+    """The manifest's ``lanes``: the lane forms (W runs per call, inputs and outputs
+    ``[k * W + l]``) of the stage functions, in the C function table, not in "functions" (they
+    take W-fold inputs).  ``widths`` empty: none were generated."""
+    return {"widths": list(widths), "functions": [g.name for g in fs.functions if g.lanes]}
+
+
 ABI_DIR = Path(__file__).resolve().parent / "abi"
 ABI_HEADER = "smic_model_abi.h"
 
@@ -180,7 +188,8 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     version-tagged ``smic_model_entry_v<ABI>`` the core looks up with ``dlsym``.
     """
     lines = [banner.rstrip("\n"), f'#include "{ABI_HEADER}"',
-             *[f'#include "{stem}.h"' for stem in source_stems(name)], ""]
+             *[f'#include "{stem}.h"' for stem in source_stems(name)],
+             *([f'#include "{lanes_stem(name)}.h"'] if manifest["lanes"]["widths"] else []), ""]
     rows = []
     for f in manifest["functions"]:
         sym = f["symbol"]
@@ -192,6 +201,21 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
         lines.append(f"static const int {sym}_out_cols[] = {{{ocols}}};")
         rows.append(f'  {{"{f["name"]}", &{sym}, &{sym}_work, {len(f["inputs"])}, '
                     f'{len(f["outputs"])}, {sym}_in_sizes, {sym}_out_rows, {sym}_out_cols}},')
+    # the lane forms: same inputs and outputs, each W times as long (lane-interleaved)
+    by_name = {f["name"]: f for f in manifest["functions"]}
+    for width in manifest["lanes"]["widths"]:
+        for fname in manifest["lanes"]["functions"]:
+            f = by_name[fname]
+            sym = lane_symbol(f["symbol"], width)
+            ins = ", ".join(str(width * i["size"]) for i in f["inputs"])
+            orows = ", ".join(str(width * o["rows"]) for o in f["outputs"])
+            ocols = ", ".join(str(o["cols"]) for o in f["outputs"])
+            lines.append(f"static const int {sym}_in_sizes[] = {{{ins}}};")
+            lines.append(f"static const int {sym}_out_rows[] = {{{orows}}};")
+            lines.append(f"static const int {sym}_out_cols[] = {{{ocols}}};")
+            rows.append(f'  {{"{lane_name(fname, width)}", &{sym}, &{sym}_work, '
+                        f'{len(f["inputs"])}, {len(f["outputs"])}, {sym}_in_sizes, '
+                        f'{sym}_out_rows, {sym}_out_cols}},')
     dm = manifest["dims"]
     offsets = ",\n".join(f"  .{k} = {v}" for k, v in entry_offsets(manifest).items())
     lines += [f"static const smic_function_entry smic_{name}_functions[] = {{", *rows, "};", "",
@@ -218,6 +242,11 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     return "\n".join(lines)
 
 
+def lanes_stem(name: str) -> str:
+    """Stem of the lane-form C file of model ``name`` (compiled with ``-ffp-contract=off``)."""
+    return f"smic_{name}_lanes"
+
+
 def source_stems(name: str) -> tuple[str, str, str]:
     """Stems of the generated C files of model ``name`` besides its entry (hot, hot2, terms)."""
     return f"smic_{name}_hot", f"smic_{name}_hot2", f"smic_{name}_terms"
@@ -233,11 +262,24 @@ class GeneratedModel:
     manifest: dict
 
 
-def generate_model(desc, out: str | Path) -> GeneratedModel:
+def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> GeneratedModel:
     """Generate one model description into ``out/<name>/`` (hot, terms, entry C + manifest).
 
     The one code path of the build (every registered model) and of
     :func:`smic.compile_model` (a user model at run time).
+
+    Parameters
+    ----------
+    lanes : sequence of int
+        Lane widths to generate the stage functions' lane forms at (``smic_<name>_lanes.c``,
+        compiled with ``LANE_FLAGS``); empty (the default): none, and no lane file.
+    clones : bool
+        Per width, AVX-512 / AVX2 / portable bodies chosen at load time
+        (:func:`smic_codegen.lanes.lane_c`).
+
+    The manifest's ``content_hash`` covers the scalar code and the manifest without its
+    ``lanes`` entry: the lane forms are equal to the scalar code bit for bit, so a model has
+    one hash whether or not they were built.
     """
     out = Path(out)
     name = desc.name
@@ -263,6 +305,11 @@ def generate_model(desc, out: str | Path) -> GeneratedModel:
         digest.update(texts[stem][0].encode())
     digest.update(json.dumps(manifest, sort_keys=True).encode())
     manifest["content_hash"] = digest.hexdigest()
+    manifest["lanes"] = lanes_manifest(fs, lanes)
+    if lanes:  # from the very Function objects the scalar C was generated from
+        lane_fns = set(manifest["lanes"]["functions"])
+        texts[lanes_stem(name)] = lane_c([f for f in hot if f.name()[len(prefix):] in lane_fns],
+                                         widths=lanes, clones=clones)
     banner = (f"/* smic generated code for model '{name}' (codegen {__version__}, "
               f"CasADi {ca.__version__}, hash {manifest['content_hash'][:16]}). "
               "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
@@ -278,8 +325,11 @@ def generate_model(desc, out: str | Path) -> GeneratedModel:
     return GeneratedModel(name, mdir, sources, manifest)
 
 
-def generate(out: str | Path, models=None) -> list[Path]:
+def generate(out: str | Path, models=None, lanes: bool = False) -> list[Path]:
     """Generate all (or the named) built-in models into ``out``; return the written C sources.
+
+    ``lanes``: also their lane forms at every width of :data:`smic_codegen.lanes.WIDTHS`, with
+    load-time clones (``cmake -DSMIC_LANES=ON``).
 
     Besides the per-model files, writes ``out/registry_table.inc``: the list of the built-ins'
     entry functions that ``cpp/src/registry.cpp`` includes.
@@ -289,7 +339,7 @@ def generate(out: str | Path, models=None) -> list[Path]:
     names = list(MODELS) if not models or models == ["all"] else list(models)
     sources, decls, table = [], [], []
     for name in names:
-        g = generate_model(get(name), out)
+        g = generate_model(get(name), out, lanes=WIDTHS if lanes else ())
         sources += g.sources
         decls.append(f"const smic_model_entry* smic_{name}_model_entry(void);")
         table.append(f"  &smic_{name}_model_entry,")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from .. import _core
 from ..analysis import metric_names
 from ..config import Config
 from ..exceptions import ConfigError
@@ -17,13 +18,13 @@ def _dask_task(base_dict, points, columns, options):
         # a user model: the worker compiles it, or (same machine/cache) loads the cached build
         from ..compile import compile_model
 
-        compile_model(options["model_spec"])
+        compile_model(options["model_spec"], lanes=options["model_lanes"])
     base = Config.from_dict(base_dict)
     design = _Design("points", list(columns), [list(c) for c in zip(*points)] if points
                      else [[] for _ in columns], {})
     raw, _ = _run_local(base, design, range(len(points)), threads=options["threads"],
                         chunk_size=options["chunk_size"], traj_every=options["traj_every"],
-                        bar=None, on_interrupt="raise")
+                        bar=None, on_interrupt="raise", lanes=options.get("lanes", "auto"))
     if raw.traj is not None:  # Config holds mapping proxies (not picklable): ship dicts
         raw.traj = [None if t is None else (t[0].to_dict(), dict(t[1]), t[2])
                     for t in raw.traj]
@@ -31,7 +32,7 @@ def _dask_task(base_dict, points, columns, options):
 
 
 def _run_dask(base: Config, design: _Design, *, client, threads, chunk_size, traj_every, bar,
-              on_interrupt):
+              on_interrupt, lanes="auto"):
     try:
         import distributed
     except ImportError as exc:
@@ -48,12 +49,14 @@ def _run_dask(base: Config, design: _Design, *, client, threads, chunk_size, tra
     size = chunk_size or max(1, min(_MAX_CHUNK, math.ceil(n / (4 * slots))))
     base_dict = base.to_dict()
     opts = {"threads": threads or 1, "chunk_size": min(size, _MAX_CHUNK),
-            "traj_every": traj_every}
+            "traj_every": traj_every, "lanes": lanes}
     from ..models import get_model
 
     m = get_model(base.model)
     if not m.builtin:  # workers are other processes: ship the description, not the name
         opts["model_spec"] = m.manifest.get("spec")
+        # with lane forms if the driver's build has them (the worker's CPU picks their width)
+        opts["model_lanes"] = bool(_core.get_model(m.name).lane_widths)
     bounds = [(a, min(n, a + size)) for a in range(0, n, size)]
     futures = {}
     for a, b in bounds:
