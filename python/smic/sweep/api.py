@@ -17,7 +17,7 @@ from ..exceptions import ConfigError
 from ..models import get_model
 from .dask import _run_dask
 from .designs import _grid_design, _points_design, _sample_design
-from .runner import _MAX_CHUNK, _STATUS, _check_paths, _run_local, _sim_results
+from .runner import _MAX_CHUNK, _STATUS, _check_paths, _resolve_lanes, _run_local, _sim_results
 
 # ----------------------------------------------------------------------------------------------
 # the public entry point
@@ -41,7 +41,7 @@ def _positive_int(name, v, allow_none=True):
 
 def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling="random",
           seed=None, metrics=None, threads=None, progress=True, backend="threads", client=None,
-          chunk_size=None, trajectories=None, on_interrupt="raise"):
+          chunk_size=None, trajectories=None, on_interrupt="raise", lanes="auto"):
     """Run a parameter sweep on the C++ batch runner.
 
     Exactly one design: ``grid`` (full factorial), ``points`` (explicit list) or ``samples``
@@ -93,6 +93,17 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     on_interrupt : {"raise", "return"}
         On Ctrl-C (KeyboardInterrupt) the workers stop within 64 steps; then raise, or return
         the DataFrame with the finished runs and ``status = "cancelled"`` for the others.
+    lanes : {"auto", 1, 2, 4, 8}
+        Runs each worker thread advances in lockstep through the model's generated lane form
+        (one call evaluates the closed loop of all of them with the CPU's vector units; a lane
+        whose run fails or ends takes the next run).  ``"auto"``: the widest lane form the
+        model carries that the CPU runs natively (8 with AVX-512, 4 with AVX2, else 2), else 1
+        (built without lane forms: the default of the package build and of
+        ``smic.compile_model``; never an error, never a compile); ``1``: one run at a time.
+        A width the model has no lane form of is a ConfigError saying how to build them
+        (``smic.compile_model(spec, lanes=True)``; the built-ins: ``pip install .
+        -Ccmake.define.SMIC_LANES=ON``).  Results are bit for bit the same for every choice
+        (``smic.simulate`` of the point's config); ``df.attrs["lanes"]`` is the width used.
 
     Returns
     -------
@@ -168,6 +179,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     threads = _positive_int("threads", threads)
     chunk_size = _positive_int("chunk_size", chunk_size)
     traj_every = _positive_int("trajectories", trajectories) or 0
+    lanes_used = _resolve_lanes(lanes, _core.get_model(config.model))  # fails before any run
     _check_paths(config, design)
 
     bar = None
@@ -188,12 +200,12 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
             raw, interrupted = _run_local(config, design, range(design.n), threads=nthreads,
                                           chunk_size=min(chunk_size or _MAX_CHUNK, _MAX_CHUNK),
                                           traj_every=traj_every, bar=bar,
-                                          on_interrupt=on_interrupt)
+                                          on_interrupt=on_interrupt, lanes=lanes_used)
         else:
             nthreads = threads or 1
             raw, interrupted = _run_dask(config, design, client=client, threads=threads,
                                          chunk_size=chunk_size, traj_every=traj_every, bar=bar,
-                                         on_interrupt=on_interrupt)
+                                         on_interrupt=on_interrupt, lanes=lanes)
     finally:
         if bar is not None:
             bar.close()
@@ -230,6 +242,7 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
                      for k, v in dataclasses.asdict(role_channels(model)).items()},
         "backend": backend,
         "threads": nthreads,
+        "lanes": lanes_used,
         "n_runs": int(design.n),
         "n_failed": int(np.sum(raw.status != _core.Status.OK)),
         "interrupted": bool(interrupted),
