@@ -167,3 +167,15 @@ def test_sweep_designs_auto_gains_once_on_the_base():
     assert df["F_final"].iloc[0] == pytest.approx(smic.analyze(_run(designed))["F_final"],
                                                   rel=1e-9)
     assert df["F_final"].iloc[1] != df["F_final"].iloc[0]
+
+
+def test_the_ur5_run_animates(tmp_path):
+    """`smic run --animate`'s path on a user model: the GIF and a PNG frame are written."""
+    from smic.cli import main
+    from smic.plotting.animate import animate
+
+    out = tmp_path / "ur5"
+    assert main(["run", str(EXAMPLES / "ur5_wall.toml"), "--out", str(out), "--no-figures",
+                 "--set", "sim.t_final=2.0"]) == 0
+    gif = animate(out, frames=4, png_frames=(3,))
+    assert gif.stat().st_size > 0 and (out / "frame_3.png").stat().st_size > 0
