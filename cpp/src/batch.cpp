@@ -111,6 +111,12 @@ void BatchJob::start(int threads, int lanes) {
   for (int i = 0; i < n; ++i) pool.submit([this] { work(); });
 }
 
+void BatchJob::fail_worker(const char* what) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (error_.empty()) error_ = what;  // the first error wins; the job stops
+  cancel_.store(true);
+}
+
 int BatchJob::lane_key(std::size_t i) const {
   const RunOptions& o = runs_[i].options;
   const int variant = o.plant == PlantVariant::kRigid ? 1 : (o.nominal ? 2 : 0);
@@ -130,13 +136,9 @@ void BatchJob::work() {
       done_.fetch_add(1, std::memory_order_relaxed);
     }
   } catch (const std::exception& e) {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (error_.empty()) error_ = e.what();
-    cancel_.store(true);
+    fail_worker(e.what());
   } catch (...) {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (error_.empty()) error_ = "unknown error in a batch worker";
-    cancel_.store(true);
+    fail_worker("unknown error in a batch worker");
   }
   std::lock_guard<std::mutex> lock(mu_);
   if (--active_ == 0) cv_.notify_all();
@@ -275,13 +277,9 @@ void BatchJob::work_lanes() {
       }
     }
   } catch (const std::exception& e) {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (error_.empty()) error_ = e.what();
-    cancel_.store(true);
+    fail_worker(e.what());
   } catch (...) {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (error_.empty()) error_ = "unknown error in a batch worker";
-    cancel_.store(true);
+    fail_worker("unknown error in a batch worker");
   }
   std::lock_guard<std::mutex> lock(mu_);
   if (--active_ == 0) cv_.notify_all();

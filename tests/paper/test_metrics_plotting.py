@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fake_result import FakeResult  # tests/ is on sys.path (conftest)
 
 ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "python" / "smic"
@@ -56,19 +57,6 @@ Y_E0 = 0.910938
 DT = 1e-3
 T_END = 8.0
 LN20 = math.log(20.0)
-
-
-class FakeResult:
-    """Minimal stand-in for a simulation result: time, channels by name, meta."""
-
-    def __init__(self, time, data, meta):
-        self.time = np.asarray(time, dtype=float)
-        self._data = {k: np.asarray(v, dtype=float) for k, v in data.items()}
-        self.channels = tuple(self._data)
-        self.meta = dict(meta)
-
-    def __getitem__(self, name):
-        return self._data[name]
 
 
 def _time(dt=DT, t_end=T_END):

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fake_result import FakeResult  # tests/ is on sys.path (conftest)
 
 import smic
 from smic.paper import figures_model2 as p2
@@ -99,19 +100,6 @@ R_W, B_W = 0.2, 0.5
 KAPPA = 0.2  # 1/m, curvature of the base path
 F_D = 2.5
 DEG = math.pi / 180.0
-
-
-class FakeResult:
-    """Minimal stand-in for a simulation result: time, channels by name, meta."""
-
-    def __init__(self, time, data, meta):
-        self.time = np.asarray(time, dtype=float)
-        self._data = {k: np.asarray(v, dtype=float) for k, v in data.items()}
-        self.channels = tuple(self._data)
-        self.meta = dict(meta)
-
-    def __getitem__(self, name):
-        return self._data[name]
 
 
 def _erf(x):

@@ -92,6 +92,7 @@ class BatchJob {
   // write run i's outcome from d and om
   void end_run(std::size_t i, const Data& d, OnlineMetrics& om);
   int lane_key(std::size_t i) const;  // runs of one key may share lanes (integrator, variant)
+  void fail_worker(const char* what);  // record a worker's error and cancel the job
 
   const Model& model_;
   MetricChannels channels_;
