@@ -29,24 +29,43 @@ endif()
 message(STATUS "smic: lane forms of the built-ins ${SMIC_LANES}")
 
 file(GLOB_RECURSE _codegen_py CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/smic_codegen/*.py")
-set(_hot "")
-set(_terms "")
-set(_entries "")
-set(_lanes "")
+# The C files and their flags come from the generator (smic_codegen/sources.py, no CasADi): the
+# stage functions at -O2 -fno-math-errno, the rest at -O1 -fno-math-errno, the same flags as
+# smic.compile_model uses for user models, so a built-in re-described as a user model runs
+# bitwise identically.  -O3 buys nothing for the long straight-line CasADi code (callgrind: the
+# same instruction count for model 1, bench/README.md) and compiles slower; -fno-math-errno lets
+# GCC inline sqrt and merge sin/cos of one angle into sincos.  It does not touch NaN/Inf
+# semantics (unlike -ffast-math), so divergence detection is unaffected.
+execute_process(
+  COMMAND "${CMAKE_COMMAND}" -E env "PYTHONPATH=${_pypath}"
+          "${Python_EXECUTABLE}" -m smic_codegen --out "${SMIC_GEN_DIR}" --list-sources ${_lanes_arg}
+  OUTPUT_VARIABLE _source_lines OUTPUT_STRIP_TRAILING_WHITESPACE
+  RESULT_VARIABLE _rc ERROR_VARIABLE _err)
+if(NOT _rc EQUAL 0)
+  message(FATAL_ERROR "smic_codegen --list-sources failed\n${_err}")
+endif()
+string(REPLACE "\n" ";" _source_lines "${_source_lines}")
+set(_sources "")
 set(_outputs "${SMIC_GEN_DIR}/registry_table.inc")
-foreach(m IN LISTS SMIC_MODELS)
-  list(APPEND _hot "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c")
-  list(APPEND _terms "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c")
-  list(APPEND _entries "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c")
-  if(SMIC_LANES)
-    list(APPEND _lanes "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c")
-    list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.h")
+foreach(line IN LISTS _source_lines)
+  string(REGEX MATCH "^[^|]*" _src "${line}")
+  string(REGEX REPLACE "^[^|]*[|]" "" _flags "${line}")
+  separate_arguments(_flags UNIX_COMMAND "${_flags}")
+  string(REGEX REPLACE "\\.c$" ".h" _hdr "${_src}")
+  list(APPEND _sources "${_src}")
+  list(APPEND _outputs "${_src}")
+  if(NOT _src MATCHES "_entry\\.c$")
+    list(APPEND _outputs "${_hdr}")
   endif()
-  list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c"
-       "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.h"
-       "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c"
-       "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.h" "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.h"
-       "${SMIC_GEN_DIR}/${m}/manifest.json")
+  if(_src MATCHES "_lanes\\.c$")
+    # the lane forms (codegen/smic_codegen/lanes.py): no a*b+c contraction in their AVX-512 /
+    # AVX2 clones, so they perform exactly the scalar code's operations
+    list(APPEND _flags "-ffp-contract=off")
+  endif()
+  set_source_files_properties("${_src}" PROPERTIES COMPILE_OPTIONS "${_flags}")
+endforeach()
+foreach(m IN LISTS SMIC_MODELS)
+  list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/manifest.json")
 endforeach()
 add_custom_command(
   OUTPUT ${_outputs}
@@ -57,21 +76,8 @@ add_custom_command(
   VERBATIM)
 add_custom_target(smic_codegen DEPENDS ${_outputs})
 
-# Generated C: one static library at -O2 -fno-math-errno.  -O3 buys nothing for the long
-# straight-line CasADi code (callgrind: the same instruction count for model 1, bench/README.md)
-# and compiles slower; -fno-math-errno lets GCC inline sqrt and merge sin/cos of one angle into
-# sincos.  It does not touch NaN/Inf semantics (unlike -ffast-math), so divergence detection is
-# unaffected.
-# The same flags as smic.compile_model uses for user models (python/smic/compile.py: C_FLAGS), so
-# a built-in re-described as a user model runs bitwise identically.
-add_library(smic_generated STATIC ${_hot} ${_terms} ${_entries} ${_lanes})
+add_library(smic_generated STATIC ${_sources})
 add_dependencies(smic_generated smic_codegen)
-set_source_files_properties(${_hot} ${_terms} ${_entries} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno")
-# the lane forms (codegen/smic_codegen/lanes.py): the same flags, and no a*b+c contraction in
-# their AVX-512 / AVX2 clones, so they perform exactly the scalar code's operations
-if(SMIC_LANES)
-  set_source_files_properties(${_lanes} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno;-ffp-contract=off")
-endif()
 # each model directory holds its headers; the ABI header is shared with the core
 set(_gen_dirs "")
 foreach(m IN LISTS SMIC_MODELS)

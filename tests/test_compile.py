@@ -15,6 +15,7 @@ import pytest
 
 import smic
 from smic import compile as smic_compile
+from smic_codegen.sources import DEFAULT_GROUPS
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "docs" / "examples"
@@ -126,7 +127,10 @@ def model1_user():
 
 def test_model1_redescribed_has_bitwise_identical_terms(model1_user, model1, rng):
     assert model1_user.name != "model1" and not model1_user.builtin and model1_user.library
-    assert model1_user.functions == model1.functions
+    # the default build: the built-in's functions but the variant groups compiled on first use
+    groups = model1.manifest["variants"]["groups"]
+    lazy = {f for g, fns in groups.items() if g not in DEFAULT_GROUPS for f in fns}
+    assert lazy and model1_user.functions == tuple(f for f in model1.functions if f not in lazy)
     assert model1_user.channels == model1.channels
     assert dict(model1_user.parameters) == dict(model1.parameters)
     for _ in range(50):

@@ -62,7 +62,7 @@ if(NOT SMIC_CODEGEN_DIR)
   set(SMIC_CODEGEN_DIR "${SMIC_ROOT}/codegen")
 endif()
 list(GET SMIC_MODELS 0 _m0)
-get_source_file_property(_gen_opts "${SMIC_GEN_DIR}/${_m0}/smic_${_m0}_hot.c"
+get_source_file_property(_gen_opts "${SMIC_GEN_DIR}/${_m0}/smic_${_m0}_cl_nominal.c"
                          DIRECTORY "${SMIC_CODEGEN_DIR}" COMPILE_OPTIONS)
 if(NOT _gen_opts)
   set(_gen_opts "")

@@ -1,4 +1,5 @@
-"""``python -m smic_codegen --out DIR [--models NAME ...] [--list]``: generate C for the models."""
+"""``python -m smic_codegen --out DIR [--models NAME ...] [--list] [--list-sources]``: generate C
+for the models."""
 
 from __future__ import annotations
 
@@ -8,7 +9,6 @@ import time
 
 
 def main(argv=None) -> int:
-    from .emit import generate
     from .registry import MODELS
 
     ap = argparse.ArgumentParser(prog="python -m smic_codegen", description=__doc__)
@@ -19,15 +19,29 @@ def main(argv=None) -> int:
     ap.add_argument("--list", action="store_true", help="print the registered models and exit")
     ap.add_argument("--print-sources", action="store_true",
                     help="print the generated C sources, one per line (for CMake)")
+    ap.add_argument("--list-sources", action="store_true",
+                    help="print, without generating, one line per C file of the models: "
+                         "path|flags (for CMake; the files --out DIR would write)")
     a = ap.parse_args(argv)
     if a.list:
         print("\n".join(MODELS))
         return 0
     if not a.out:
         ap.error("--out is required")
+    if a.list_sources:  # no CasADi: CMake runs this at configure time
+        from pathlib import Path
+
+        from .sources import planned_sources
+
+        names = list(MODELS) if a.models == ["all"] else a.models
+        for path, flags in planned_sources(Path(a.out), names, a.lanes):
+            print(f"{path}|{' '.join(flags)}")
+        return 0
     unknown = [m for m in a.models if m != "all" and m not in MODELS]
     if unknown:
         ap.error(f"unknown model(s) {unknown}; registered: {sorted(MODELS)}")
+    from .emit import generate
+
     t0 = time.perf_counter()
     sources = generate(a.out, a.models, lanes=a.lanes)
     if a.print_sources:

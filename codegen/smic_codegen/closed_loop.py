@@ -101,8 +101,11 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
     # the stage function returns only xdot; the *_aux twin adds the recorded channels (called only
     # at recorded steps), so the RK stages do not pay for energy and other outputs.  The nominal
     # variant (controller model = plant, y_k = measured y) lets CSE share the dynamics terms.
-    for rigid, nominal, nm in ((False, False, "cl_rhs"), (True, False, "cl_rhs_rigid"),
-                               (False, True, "cl_rhs_nominal")):
+    # each variant is a variant group of smic_codegen.sources (a user model's library holds
+    # the default group, the others are compiled on first use)
+    for rigid, nominal, nm, group in ((False, False, "cl_rhs", "general"),
+                                      (True, False, "cl_rhs_rigid", "rigid"),
+                                      (False, True, "cl_rhs_nominal", "nominal")):
         xdot, aux = closed_loop(terms, S, rigid, nominal)
         what = "fused closed-loop right-hand side" + (" on the rigid slow plant (8)" if rigid else "")
         if nominal:
@@ -110,10 +113,11 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
                      "no fast law (pm, w_measured/quasi_static/rigid, w_impedance, w_secondary "
                      "and K_p unused)")
         fns.append(GenFunction(nm, cse_function(nm, ins, [xdot], INPUT_NAMES, ["xdot"]), what,
-                               hot=True, lanes=True))
+                               hot=True, lanes=True, group=group))
+        # called at recorded steps only: not hot (a unit compiled at the cheaper level)
         fns.append(GenFunction(nm + "_aux", cse_function(nm + "_aux", ins, [xdot, aux],
                                                          INPUT_NAMES, ["xdot", "aux"]),
-                               what + "; with the recorded channels", hot=True))
+                               what + "; with the recorded channels", group=group))
     # compensator initialisation Z_c(0) = -F2^-1 (e_dot(0) + F1 e(0)) so that s_c(0) = 0
     qx, vx, _, _ = _state_parts(d, S.x)
     pe0, Fn0, f_env0, Qc0 = contact(terms, S.E, qx, vx, S.p)

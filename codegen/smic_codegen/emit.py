@@ -2,14 +2,16 @@
 
 Per model ``<name>`` under ``OUT/<name>/``:
 
-* ``smic_<name>_hot.c/.h``, ``smic_<name>_hot2.c/.h``   the fused closed-loop functions (the
-  simulation hot path), split in two files of about equal size so two cores compile them,
-* ``smic_<name>_terms.c/.h`` the separate model terms (tests, inspection, Python model API),
+* ``smic_<name>_cl_<group>.c/.h`` and ``smic_<name>_cl_<group>_rec.c/.h`` per variant group the
+  library holds: the fused closed-loop stage functions (the simulation hot path) and their
+  record-rate ``*_aux`` twins,
+* ``smic_<name>_terms1.c/.h`` ... the model terms and ``cl_init`` (Python model API, tests),
+* ``smic_<name>_entry.c`` the function table and manifest text (the model ABI),
 * ``manifest.json``          dims, names, units, defaults, layouts, functions, versions, hash.
 
-and ``OUT/registry_table.inc``, the C++ table of every model's functions that
-``cpp/src/registry.cpp`` includes.  Two C files per model let the hot path and the rest compile
-in parallel and keep each translation unit small.
+(the units and their flags: :mod:`smic_codegen.sources`), and ``OUT/registry_table.inc``, the
+C++ table of every model's entry that ``cpp/src/registry.cpp`` includes.  Many small files let
+the units compile in parallel, and a function's file does not depend on what else is built.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from .channels import roles
 from .function_set import FunctionSet, build
 from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
+from .sources import (TERMS_PARTS, VARIANT_GROUPS, check_groups, lanes_stem, model_units, stem,
+                      unit_name, units)
 
 #: pinned code-generation options (acados convention); written to the manifest
 CODEGEN_OPTIONS = {"casadi_int": "int", "casadi_real": "double", "with_header": True,
@@ -65,10 +69,13 @@ def _generate_c(directory: Path, stem: str, fns) -> tuple[str, str]:
     return c_text, h_text
 
 
-def manifest_of(fs: FunctionSet) -> dict:
+def manifest_of(fs: FunctionSet, groups=VARIANT_GROUPS) -> dict:
+    """The manifest of the library that holds the variant groups ``groups`` (its functions: the
+    group-less ones and those of ``groups``; ``variants`` says which groups exist and which are
+    built)."""
     d = fs.desc
     funcs = []
-    for g in fs.functions:
+    for g in held(fs, groups):
         f = g.fn
         funcs.append({
             "name": g.name,
@@ -103,6 +110,12 @@ def manifest_of(fs: FunctionSet) -> dict:
         # the one place the library reads a model's roles (and role -> channel names) from
         "roles": roles(d),
         "functions": funcs,
+        # the variant groups (smic_codegen.sources): each one's functions, and which are here;
+        # smic.compile builds a missing group on first use
+        "variants": {"groups": {grp: [g.name for g in fs.functions if g.group == grp]
+                                for grp in VARIANT_GROUPS
+                                if any(g.group == grp for g in fs.functions)},
+                     "built": list(check_groups(groups))},
         "versions": {"casadi": ca.__version__, "smic_codegen": __version__},
         # the plain-data description the model was generated from (smic.Model.spec)
         **({"spec": d.spec.flattened().to_dict()} if getattr(d, "spec", None) is not None else {}),
@@ -110,11 +123,16 @@ def manifest_of(fs: FunctionSet) -> dict:
     }
 
 
-def lanes_manifest(fs: FunctionSet, widths) -> dict:
+def held(fs: FunctionSet, groups) -> list:
+    """The functions of ``fs`` a library holding the variant groups ``groups`` has, in order."""
+    return [g for g in fs.functions if g.group is None or g.group in groups]
+
+
+def lanes_manifest(fs: FunctionSet, widths, groups=VARIANT_GROUPS) -> dict:
     """The manifest's ``lanes``: the lane forms (W runs per call, inputs and outputs
     ``[k * W + l]``) of the stage functions, in the C function table, not in "functions" (they
     take W-fold inputs).  ``widths`` empty: none were generated."""
-    return {"widths": list(widths), "functions": [g.name for g in fs.functions if g.lanes]}
+    return {"widths": list(widths), "functions": [g.name for g in held(fs, groups) if g.lanes]}
 
 
 ABI_DIR = Path(__file__).resolve().parent / "abi"
@@ -180,15 +198,16 @@ def entry_offsets(manifest: dict) -> dict:
             "aux_sigma_min": index("sigma_min"), "pc_k_m": pc.get("k_m", -1)}
 
 
-def entry_c(name: str, manifest: dict, banner: str) -> str:
+def entry_c(name: str, manifest: dict, banner: str, stems) -> str:
     """The model's entry file: its function table and manifest as a ``smic_model_entry``.
 
     Built-ins are linked statically and found through ``smic_<name>_model_entry``; a runtime
     model is compiled with ``-DSMIC_MODEL_SHARED`` into a shared library that also exports the
-    version-tagged ``smic_model_entry_v<ABI>`` the core looks up with ``dlsym``.
+    version-tagged ``smic_model_entry_v<ABI>`` the core looks up with ``dlsym``.  ``stems``:
+    the model's other C files (their headers are included).
     """
     lines = [banner.rstrip("\n"), f'#include "{ABI_HEADER}"',
-             *[f'#include "{stem}.h"' for stem in source_stems(name)],
+             *[f'#include "{st}.h"' for st in stems],
              *([f'#include "{lanes_stem(name)}.h"'] if manifest["lanes"]["widths"] else []), ""]
     rows = []
     for f in manifest["functions"]:
@@ -242,28 +261,21 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     return "\n".join(lines)
 
 
-def lanes_stem(name: str) -> str:
-    """Stem of the lane-form C file of model ``name`` (compiled with ``-ffp-contract=off``)."""
-    return f"smic_{name}_lanes"
-
-
-def source_stems(name: str) -> tuple[str, str, str]:
-    """Stems of the generated C files of model ``name`` besides its entry (hot, hot2, terms)."""
-    return f"smic_{name}_hot", f"smic_{name}_hot2", f"smic_{name}_terms"
-
-
 @dataclass
 class GeneratedModel:
     """What :func:`generate_model` wrote for one model."""
 
     name: str
     directory: Path
-    sources: list   # C sources: hot, hot2, terms, entry (compile each separately)
+    sources: list   # C sources (compile each separately), entry last
     manifest: dict
+    kinds: dict = None  # source path -> key of smic_codegen.sources.UNIT_FLAGS (or "lanes")
 
 
-def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> GeneratedModel:
-    """Generate one model description into ``out/<name>/`` (hot, terms, entry C + manifest).
+def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
+                   groups=VARIANT_GROUPS) -> GeneratedModel:
+    """Generate one model description into ``out/<name>/`` (closed-loop, terms, entry C +
+    manifest).
 
     The one code path of the build (every registered model) and of
     :func:`smic.compile_model` (a user model at run time).
@@ -276,6 +288,10 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> Gene
     clones : bool
         Per width, AVX-512 / AVX2 / portable bodies chosen at load time
         (:func:`smic_codegen.lanes.lane_c`).
+    groups : sequence of str
+        The variant groups (:data:`smic_codegen.sources.VARIANT_GROUPS`) the library holds
+        (default: all, as the built-ins); the closed-loop functions of the others are not
+        emitted.
 
     The manifest's ``content_hash`` covers the scalar code and the manifest without its
     ``lanes`` entry: the lane forms are equal to the scalar code bit for bit, so a model has
@@ -283,46 +299,52 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> Gene
     """
     out = Path(out)
     name = desc.name
+    groups = check_groups(groups)
     fs = build(desc)
+    unknown = {g.group for g in fs.functions} - {None, *VARIANT_GROUPS}
+    if unknown:  # a variant without a group of smic_codegen.sources: it could never be built
+        raise ValueError(f"closed-loop functions of variant group(s) {sorted(unknown)}: add "
+                         "them to smic_codegen.sources.VARIANT_GROUPS")
     mdir = out / name
     mdir.mkdir(parents=True, exist_ok=True)
     prefix = f"smic_{name}_"
-    hot = [_renamed(prefix, g.fn) for g in fs.functions if g.hot]
-    rest = [_renamed(prefix, g.fn) for g in fs.functions if not g.hot]
-    # The hot functions are most of the compile time: two files balanced by instruction count
-    # (greedy, largest first) keep both cores busy.  Each function's code does not depend on
-    # which file it is in, so results do not either.
-    halves = ([], [])
-    for f in sorted(hot, key=lambda f: -f.n_instructions()):
-        min(halves, key=lambda h: sum(g.n_instructions() for g in h)).append(f)
-    texts = {}
-    hot_stem, hot2_stem, terms_stem = source_stems(name)
-    for stem, fns in ((hot_stem, halves[0]), (hot2_stem, halves[1]), (terms_stem, rest)):
-        texts[stem] = _generate_c(mdir, stem, fns)
-    manifest = manifest_of(fs)
+    kept = held(fs, groups)
+    renamed = {g.name: _renamed(prefix, g.fn) for g in kept}
+    by_unit = {u: [] for u, _ in units(groups)}
+    for g in kept:
+        if g.group is not None:
+            by_unit[unit_name(g.group, g.hot)].append(renamed[g.name])
+    # the group-less functions: TERMS_PARTS files balanced by instruction count (greedy,
+    # largest first).  Each function's code does not depend on its file, so results do not.
+    parts = [by_unit[unit_name(None, False, k)] for k in range(1, TERMS_PARTS + 1)]
+    for f in sorted((renamed[g.name] for g in kept if g.group is None),
+                    key=lambda f: -f.n_instructions()):
+        min(parts, key=lambda h: sum(g.n_instructions() for g in h)).append(f)
+    for part in parts:  # manifest order within a file (deterministic, readable)
+        part.sort(key=lambda f: [g.name for g in kept].index(f.name()[len(prefix):]))
+    texts = {stem(name, u): _generate_c(mdir, stem(name, u), fns) for u, fns in by_unit.items()}
+    manifest = manifest_of(fs, groups)
     digest = hashlib.sha256()
-    for stem in sorted(texts):
-        digest.update(texts[stem][0].encode())
+    for st in sorted(texts):
+        digest.update(texts[st][0].encode())
     digest.update(json.dumps(manifest, sort_keys=True).encode())
     manifest["content_hash"] = digest.hexdigest()
-    manifest["lanes"] = lanes_manifest(fs, lanes)
+    manifest["lanes"] = lanes_manifest(fs, lanes, groups)
+    stems = list(texts)
     if lanes:  # from the very Function objects the scalar C was generated from
-        lane_fns = set(manifest["lanes"]["functions"])
-        texts[lanes_stem(name)] = lane_c([f for f in hot if f.name()[len(prefix):] in lane_fns],
+        texts[lanes_stem(name)] = lane_c([renamed[n] for n in manifest["lanes"]["functions"]],
                                          widths=lanes, clones=clones)
     banner = (f"/* smic generated code for model '{name}' (codegen {__version__}, "
               f"CasADi {ca.__version__}, hash {manifest['content_hash'][:16]}). "
               "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
-    sources = []
-    for stem, (c_text, h_text) in texts.items():
-        _write_if_changed(mdir / f"{stem}.c", banner + c_text)
-        _write_if_changed(mdir / f"{stem}.h", banner + h_text)
-        sources.append(mdir / f"{stem}.c")
+    for st, (c_text, h_text) in texts.items():
+        _write_if_changed(mdir / f"{st}.c", banner + c_text)
+        _write_if_changed(mdir / f"{st}.h", banner + h_text)
     entry = mdir / f"smic_{name}_entry.c"
-    _write_if_changed(entry, entry_c(name, manifest, banner))
-    sources.append(entry)
+    _write_if_changed(entry, entry_c(name, manifest, banner, stems))
     _write_if_changed(mdir / "manifest.json", json.dumps(manifest, indent=2) + "\n")
-    return GeneratedModel(name, mdir, sources, manifest)
+    kinds = {mdir / f"{st}.c": kind for st, kind in model_units(name, groups, bool(lanes))}
+    return GeneratedModel(name, mdir, list(kinds), manifest, kinds)
 
 
 def generate(out: str | Path, models=None, lanes: bool = False) -> list[Path]:

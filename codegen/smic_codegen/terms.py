@@ -29,8 +29,11 @@ class GenFunction:
     name: str
     fn: ca.Function
     doc: str
-    hot: bool = False  # part of the simulation hot path (compiled with the core's flags)
+    hot: bool = False  # called at every RK stage (a "stage" unit of smic_codegen.sources)
     lanes: bool = False  # also emitted in lane form (W runs per call; smic_codegen.lanes)
+    #: variant group (smic_codegen.sources.VARIANT_GROUPS) of a closed-loop variant; None:
+    #: always built (the model API, cl_init)
+    group: str | None = None
 
 
 def cse_function(name, ins, outs, in_names, out_names) -> ca.Function:

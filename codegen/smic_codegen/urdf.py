@@ -85,7 +85,9 @@ def rpy_matrix(rpy) -> np.ndarray:
     Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return Rz @ Ry @ Rx
+    R = Rz @ Ry @ Rx
+    R[np.abs(R) < 1e-15] = 0.0
+    return R
 
 
 # --- parsed URDF ---------------------------------------------------------------------------------

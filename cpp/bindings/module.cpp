@@ -183,6 +183,15 @@ PYBIND11_MODULE(_core, m) {
       py::return_value_policy::reference, py::arg("path"),
       "Load a model library written by smic.compile_model; returns its registered model.");
   bind_options(m);
+  m.def(
+      "stage_functions",
+      [](const smic::RunOptions& o) {
+        const std::string stage = smic::kStageFunctions[smic::stage_variant(o.plant, o.nominal)];
+        return std::vector<std::string>{stage, stage + "_aux"};
+      },
+      py::arg("options"),
+      "Names of the closed-loop functions a run with RunOptions `options` calls (stage "
+      "function and its recording twin); smic.compile builds them if the library lacks them.");
   m.def("simulate", &simulate, py::arg("model"), py::arg("options"),
         "Run one closed-loop simulation of RunOptions `options` (GIL released); returns a dict "
         "of arrays and the Status.");

@@ -48,9 +48,10 @@ int rhs_variant(const Data& d) {
 LaneStepper::LaneStepper(const Model& model, int width) : model_(model), width_(width) {
   for (int v = 0; v < 3; ++v) {
     const std::string name = std::string(kStageNames[v]) + ".lanes" + std::to_string(width);
-    fn_[v] = model.find(name);
     const int scalar = model.f_rhs[v];
-    if (fn_[v] < 0 || scalar < 0)
+    if (scalar < 0) continue;  // a variant group the library lacks: validate() refuses its runs
+    fn_[v] = model.find(name);
+    if (fn_[v] < 0)
       throw std::invalid_argument("model " + model.name + " has no lane form " + name +
                                   " (lane widths it carries: regenerate or compile it again)");
     const FunctionEntry& f = model.functions[fn_[v]];
@@ -61,7 +62,7 @@ LaneStepper::LaneStepper(const Model& model, int width) : model_(model), width_(
                                          " does not take " + std::to_string(width) +
                                          " lanes of " + kStageNames[v] + "'s inputs");
   }
-  const FunctionEntry& s = model.functions[model.f_rhs[0]];
+  const FunctionEntry& s = model.functions[model.f_init];  // the closed-loop inputs
   for (int i = 0; i < 8; ++i) in_[i].assign(static_cast<std::size_t>(width) * s.in_sizes[i], 0.0);
   out_.assign(static_cast<std::size_t>(width) * model.nx, 0.0);
   t_.assign(width, 0.0);

@@ -94,28 +94,41 @@ Model build_model(const ModelEntry& e, const std::string& library) {
   m.nx = e.nq + e.nv + 2 * e.m;
   for (int i = 0; i < m.n_functions; ++i)
     if (!m.functions[i].name) bad_entry(name, "function " + std::to_string(i) + " has no name");
-  // the parameter sizes and the aux channels are what cl_rhs_aux takes and returns; every
-  // closed-loop function must then agree (cl_* inputs: x, ref, road, p, pm, pc, pe, hold)
+  // the parameter sizes are what cl_init takes (always built; every closed-loop function must
+  // agree: x, ref, road, p, pm, pc, pe, hold), the aux channels what the *_aux twins return
   {
-    const int fi = m.find("cl_rhs_aux");
-    if (fi < 0) bad_entry(name, "the function table lacks cl_rhs_aux");
+    const int fi = m.find("cl_init");
+    if (fi < 0) bad_entry(name, "the function table lacks cl_init");
     const FunctionEntry& f = m.functions[fi];
-    if (f.n_in != 8 || f.n_out != 2 || !f.in_sizes || !f.out_rows)
-      bad_entry(name, "cl_rhs_aux has n_in " + std::to_string(f.n_in) + ", n_out " +
-                          std::to_string(f.n_out) + "; the core expects 8 and 2");
+    if (f.n_in != 8 || !f.in_sizes)
+      bad_entry(name, "cl_init has n_in " + std::to_string(f.n_in) + "; the core expects 8");
     m.np = f.in_sizes[3];
     m.npc = f.in_sizes[5];
     m.npe = f.in_sizes[6];
-    m.naux = f.out_rows[1];
+    m.naux = -1;
+    for (const char* stage : kStageFunctions) {
+      const int ai = m.find(std::string(stage) + "_aux");
+      if (ai < 0) continue;
+      const FunctionEntry& a = m.functions[ai];
+      if (a.n_out != 2 || !a.out_rows)
+        bad_entry(name, std::string(stage) + "_aux has n_out " + std::to_string(a.n_out) +
+                            "; the core expects 2");
+      m.naux = a.out_rows[1];
+      break;
+    }
+    if (m.naux < 0) bad_entry(name, "the function table has no closed-loop *_aux function");
   }
   const std::vector<int> cl_in = {m.nx,    4 * m.m, 3 * m.ny, m.np,
                                   m.np,    m.npc,   m.npe,    1 + m.nslow};
-  m.f_rhs[0] = expect_function(m, "cl_rhs", cl_in, {m.nx});
-  m.f_rhs[1] = expect_function(m, "cl_rhs_rigid", cl_in, {m.nx});
-  m.f_rhs[2] = expect_function(m, "cl_rhs_nominal", cl_in, {m.nx});
-  m.f_rhs_aux[0] = expect_function(m, "cl_rhs_aux", cl_in, {m.nx, m.naux});
-  m.f_rhs_aux[1] = expect_function(m, "cl_rhs_rigid_aux", cl_in, {m.nx, m.naux});
-  m.f_rhs_aux[2] = expect_function(m, "cl_rhs_nominal_aux", cl_in, {m.nx, m.naux});
+  // a variant the library does not hold stays -1 (its stage function and twin come together)
+  for (int v = 0; v < 3; ++v) {
+    const std::string stage = kStageFunctions[v], twin = stage + "_aux";
+    if ((m.find(stage) < 0) != (m.find(twin) < 0))
+      bad_entry(name, "the function table has only one of " + stage + " and " + twin);
+    if (m.find(stage) < 0) continue;
+    m.f_rhs[v] = expect_function(m, stage.c_str(), cl_in, {m.nx});
+    m.f_rhs_aux[v] = expect_function(m, twin.c_str(), cl_in, {m.nx, m.naux});
+  }
   m.f_init = expect_function(m, "cl_init", cl_in, {m.m});
   m.f_qdot = expect_function(m, "qdot", {m.nq, m.nv, m.np}, {m.nq});
   // the zero-order hold reads u from the aux channels: it is required

@@ -90,6 +90,14 @@ void validate(const Model& model, const RunOptions& o) {
   check_enum("road_kind", o.road_kind, 2, "RoadKind.NONE (0), STEP (1), SINE (2)");
   check_enum("integrator", o.integrator, 2, "Integrator.RK4 (0), HEUN (1), SEMI_IMPLICIT_EULER (2)");
   check_enum("plant", o.plant, 1, "PlantVariant.FLEXIBLE (0), RIGID (1)");
+  {
+    const int v = stage_variant(o.plant, o.nominal);
+    if (model.f_rhs[v] < 0 || model.f_rhs_aux[v] < 0)
+      throw std::invalid_argument(
+          "model " + model.name + ": this run (plant, nominal) calls " + kStageFunctions[v] +
+          ", which its library " + model.library + " does not hold (a variant group compiled "
+          "on first use: smic.simulate builds it; or smic.compile_model(spec, variants=\"all\"))");
+  }
   check_enum("control", o.control, 2, "ControlMode.CONTINUOUS (0), ZOH (1), FIXED (2)");
   if (!(o.dt > 0.0) || !std::isfinite(o.dt)) bad("dt", fmt(o.dt), "must be finite and > 0 [s]");
   if (o.nsteps < 0) bad("nsteps", std::to_string(o.nsteps), "must be >= 0");

@@ -285,14 +285,24 @@ def cmd_compile(args) -> int:
     from .compile import cache_dir, compile_model, is_cached
 
     root = Path(args.cache) if args.cache else cache_dir()
-    hit = not args.force and is_cached(args.target, root)
+    variants = "all" if args.all else None
+    hit = not args.force and is_cached(args.target, root, variants=variants)
     t0 = time.perf_counter()
-    m = compile_model(args.target, cache=root, force=args.force)
+    m = compile_model(args.target, cache=root, force=args.force, variants=variants)
     dt = time.perf_counter() - t0
     print(f"smic compile {args.target}: model {m.name} ({'cache hit' if hit else 'compiled'} in "
           f"{dt:.2f} s)\n  X = [{', '.join(m.coordinates)}]\n  v = [{', '.join(m.velocities)}]"
           f"\n  task = [{', '.join(m.task_rows)}]\n  parameters: {', '.join(m.parameters)}"
-          f"\n  library: {m.library}")
+          f"\n  variant groups: {', '.join(m.manifest['variants']['built'])} (the others are "
+          f"compiled on first use)\n  library: {m.library}")
+    build = json.loads((Path(m.library).parent / "build.json").read_text())
+    sec = build.get("seconds", {})
+    if not hit and "files" in sec:  # where the time of this build went
+        print(f"  build: codegen {sec['codegen']:.2f} s, C compile and link {sec['compile']:.2f} s "
+              f"(wall, {len(sec['files'])} files in parallel), total {sec['total']:.2f} s")
+        for name, t in sec["files"].items():
+            print(f"    {name:48s} {t:6.2f} s" + ("  (reused)" if t == 0 else ""))
+        print(f"    {'link':48s} {sec['link']:6.2f} s")
     return 0
 
 
@@ -407,6 +417,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "the cache; print its coordinates")
     pc.add_argument("target", help="MODEL.toml (see docs/user-models.md)")
     pc.add_argument("--force", action="store_true", help="rebuild even on a cache hit")
+    pc.add_argument("--all", action="store_true", help="build every closed-loop variant group "
+                    "now (default: the default run's; the others compile on first use)")
     pc.add_argument("--cache", default=None, help="cache directory (default: $SMIC_CACHE_DIR "
                     "or ~/.cache/smic)")
     pc.set_defaults(fn=cmd_compile)

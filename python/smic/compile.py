@@ -18,6 +18,19 @@ importing CasADi (well under 100 ms).  ``build.json`` records the key and the SH
 library; an entry whose library is missing or does not match is treated as corrupted and rebuilt.
 Builds are serialised per key by an exclusive ``flock`` on ``<entry>.lock`` and published by an
 atomic rename, so concurrent processes compiling the same model build it once and all load it.
+
+Variant groups: what is compiled
+--------------------------------
+The closed loop comes in variants (general, rigid plant, nominal fast path, ...), each in a
+variant group of ``smic_codegen.sources``.  By default a library holds the groups a default run
+calls (``DEFAULT_GROUPS``) and the model API; a run, sweep or stability check that needs
+another group compiles it on first use (:func:`ensure_functions`, logged at INFO): a *superset*
+build (one library, one function table: the registry always knows what is in it, so a missing
+function can never be called) under its own key, which reuses the object files of the earlier
+build whose C is unchanged (each function's file does not depend on the groups), so only the
+new group is compiled.  ``compile_model(spec, variants="all")`` builds every group at once.
+``build.json`` records the time of each step: ``seconds`` = codegen, one entry per C file
+(``files``), link, compile (wall time of the C compiles and the link), total.
 """
 
 from __future__ import annotations
@@ -47,11 +60,16 @@ from . import _core
 from .exceptions import ConfigError, SmicError
 from .models import Model, register_loaded
 
+# casadi-free: the file plan of the generator (cache keys are computed without CasADi)
+from smic_codegen.sources import DEFAULT_GROUPS, UNIT_FLAGS, VARIANT_GROUPS  # noqa: E402
+
 log = logging.getLogger("smic.compile")
 
-#: Optimisation flags of the generated C — the same as the build's (codegen/CMakeLists.txt), so a
-#: built-in re-described as a user model gives bitwise identical results.
-C_FLAGS = ("-O2", "-fno-math-errno")
+#: Optimisation flags of the generated C per kind of file (smic_codegen.sources.UNIT_FLAGS, the
+#: table codegen/CMakeLists.txt reads too), so a built-in re-described as a user model gives
+#: bitwise identical results: C_FLAGS for the stage functions, RARE_C_FLAGS for the rest.
+C_FLAGS = UNIT_FLAGS["stage"]
+RARE_C_FLAGS = UNIT_FLAGS["rare"]
 #: flags of a runtime model library on top of C_FLAGS (no -w: the generated C compiles without
 #: warnings, and a warning that appears is logged by _run)
 SHARED_FLAGS = ("-fPIC", "-DSMIC_MODEL_SHARED")
@@ -191,11 +209,16 @@ def _lane_target() -> dict:
     return {"width": width, "flags": [*LANE_FLAGS, *LANE_TARGET_FLAGS[width]]}
 
 
-def build_key(spec, lanes: bool = False) -> tuple[str, dict]:
+def _unit_flags() -> dict:
+    """Flags per kind of C file (as compiled: C_FLAGS / RARE_C_FLAGS, e.g. patched by a test)."""
+    return {"stage": tuple(C_FLAGS), "rare": tuple(RARE_C_FLAGS)}
+
+
+def build_key(spec, lanes: bool = False, variants=DEFAULT_GROUPS) -> tuple[str, dict]:
     """The cache key of a description (hex SHA-256) and the record it hashes.
 
     ``lanes``: the build with the lane forms (:func:`_lane_target`); without, the record (and
-    key) has no ``lanes`` entry.
+    key) has no ``lanes`` entry.  ``variants``: the variant groups the library holds.
     """
     cmd, ident = _compiler(os.environ.get("CC"))
     record = {
@@ -203,9 +226,10 @@ def build_key(spec, lanes: bool = False) -> tuple[str, dict]:
         "codegen": _codegen_fingerprint(str(_codegen_dir())),
         "casadi": _casadi_version(),
         "compiler": ident,
-        "flags": [*C_FLAGS, *SHARED_FLAGS],
+        "flags": {k: [*v, *SHARED_FLAGS] for k, v in _unit_flags().items()},
         "abi": int(_core.MODEL_ABI_VERSION),
         "smic": _smic_version(),
+        "variants": list(_groups(variants)),
     }
     if lanes:
         record["lanes"] = _lane_target()
@@ -322,8 +346,51 @@ def _run(cmd: list[str], cwd: Path, what: str) -> None:
         log.warning("%s: compiler warnings:\n%s", what, out.stderr.strip()[-2000:])
 
 
-def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:
-    """Generate and compile into ``tmp``; return the build record (written as build.json)."""
+def _groups(variants) -> tuple[str, ...]:
+    """``variants`` ("all", or a sequence of group names) as groups in VARIANT_GROUPS order."""
+    if isinstance(variants, str):
+        if variants != "all":
+            raise ConfigError(f"variants = {variants!r}: expected 'all' or a list of variant "
+                              f"groups ({', '.join(VARIANT_GROUPS)})")
+        return VARIANT_GROUPS
+    try:
+        names = list(variants)
+    except TypeError:
+        names = None
+    if names is None or not all(isinstance(g, str) for g in names) or \
+            any(g not in VARIANT_GROUPS for g in names):
+        raise ConfigError(f"variants = {variants!r}: expected 'all' or a list of the variant "
+                          f"groups {', '.join(VARIANT_GROUPS)}")
+    return tuple(g for g in VARIANT_GROUPS if g in names or g in DEFAULT_GROUPS)
+
+
+def _object_key(ident: str, flags, src: Path) -> str:
+    """What an object file depends on: compiler, flags, the C file and its own header."""
+    h = hashlib.sha256(json.dumps([ident, list(flags)]).encode())
+    h.update(src.read_bytes())
+    hdr = src.with_suffix(".h")
+    if hdr.exists():
+        h.update(hdr.read_bytes())
+    return h.hexdigest()
+
+
+def _reusable_objects(root: Path, name: str) -> dict:
+    """``{object key: path}`` of the object files kept by the intact builds of model ``name``
+    (a superset build compiles only the files that changed)."""
+    out = {}
+    for d in sorted((root / "models").glob(f"{name}-*")):
+        b = _read_build(d) if d.is_dir() and ".tmp-" not in d.name else None
+        for stem_, okey in ((b or {}).get("objects") or {}).items():
+            obj = d / "obj" / f"{stem_}.o"
+            if obj.is_file():
+                out.setdefault(okey, obj)
+    return out
+
+
+def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> dict:
+    """Generate and compile into ``tmp``; return the build record (written as build.json).
+
+    ``reuse``: object files of earlier builds by object key (:func:`_reusable_objects`)."""
     t0 = time.perf_counter()
     try:
         from smic_codegen.emit import ABI_DIR, generate_model
@@ -334,45 +401,90 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int) -> dict:
     try:
         lane = record.get("lanes")
         gen = generate_model(SpecDescription(spec), tmp / "src",
-                             lanes=(lane["width"],) if lane else (), clones=False)
+                             lanes=(lane["width"],) if lane else (), clones=False,
+                             groups=record["variants"])
     except (ValueError, KeyError, TypeError) as exc:
         raise ConfigError(f"model {spec.name}: code generation failed: {exc}") from exc
     t_gen = time.perf_counter() - t0
     cmd, ident = _compiler(os.environ.get("CC"))
     inc = [f"-I{gen.directory}", f"-I{ABI_DIR}"]
-    objs = [tmp / (s.stem + ".o") for s in gen.sources]
+    (tmp / "obj").mkdir()
+    unit_flags = _unit_flags()
 
-    def cc(pair):
-        src, obj = pair
-        extra = lane["flags"] if lane and src.stem.endswith("_lanes") else ()
-        _run([*cmd, *C_FLAGS, *extra, *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)], tmp,
+    def flags_of(src: Path) -> list:
+        kind = gen.kinds[src]
+        if kind == "lanes":  # the stage flags, no contraction, the lane target's -m flags
+            return [*unit_flags["stage"], *lane["flags"]]
+        return list(unit_flags[kind])
+
+    okeys = {src: _object_key(ident, flags_of(src), src) for src in gen.sources}
+    seconds: dict = {}
+
+    def cc(src: Path) -> None:
+        obj = tmp / "obj" / (src.stem + ".o")
+        t = time.perf_counter()
+        if okeys[src] in reuse:  # the same C, compiler and flags: the object of an earlier build
+            shutil.copyfile(reuse[okeys[src]], obj)
+            seconds[src.name] = 0.0
+            return
+        _run([*cmd, *flags_of(src), *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)], tmp,
              f"compiling {src.name}")
+        seconds[src.name] = round(time.perf_counter() - t, 3)
 
     t1 = time.perf_counter()
-    # largest first: the hot file dominates; the others fill the second core
-    pairs = sorted(zip(gen.sources, objs), key=lambda p: -p[0].stat().st_size)
+    # largest first, so the last file to finish is a small one and both cores stay busy
+    order = sorted(gen.sources, key=lambda p: -p.stat().st_size)
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        list(pool.map(cc, pairs))
+        list(pool.map(cc, order))
     lib = f"libsmic_{spec.name}.{secrets.token_hex(4)}.so"
+    t_link = time.perf_counter()
+    objs = [tmp / "obj" / (s.stem + ".o") for s in gen.sources]
     _run([*cmd, "-shared", "-o", str(tmp / lib), *map(str, objs), "-lm"], tmp,
          "linking the model library")
-    for o in objs:
-        o.unlink()
-    t_cc = time.perf_counter() - t1
+    t_end = time.perf_counter()
     (tmp / "spec.json").write_text(json.dumps(spec.flattened().to_dict(), indent=1) + "\n")
     return {
         "name": spec.name, "key": key, "library": lib, "library_sha256": _sha256(tmp / lib),
         "content_hash": gen.manifest["content_hash"], "record": record,
-        "command": [*cmd, *C_FLAGS, *SHARED_FLAGS],
+        "variants": list(record["variants"]),
+        "command": [*cmd, *SHARED_FLAGS],
+        "flags": {s.name: flags_of(s) for s in gen.sources},
+        # kept (obj/<stem>.o) so that a build with more variant groups compiles only those
+        "objects": {s.stem: okeys[s] for s in gen.sources},
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "seconds": {"codegen": round(t_gen, 3), "compile": round(t_cc, 3),
+        "seconds": {"codegen": round(t_gen, 3),
+                    "files": {s.name: seconds[s.name] for s in order},
+                    "link": round(t_end - t_link, 3), "compile": round(t_end - t1, 3),
                     "total": round(time.perf_counter() - t0, 3)},
         "python": sys.version.split()[0],
     }
 
 
+def _find_cached(root: Path, spec, lanes: bool, groups) -> Path | None:
+    """An intact cached library of ``spec`` holding at least ``groups`` (and the lane forms if
+    ``lanes``): the entry of exactly that build, else any build of the same description with
+    more groups or with lane forms (the same results), newest first."""
+    key, record = build_key(spec, lanes=lanes, variants=groups)
+    lib = _valid(_entry_dir(root, spec.name, key), key)
+    if lib is not None:
+        return lib
+    bare = {k: v for k, v in record.items() if k not in ("variants", "lanes")}
+    for e in sorted(cache_entries(root), key=lambda e: e.created, reverse=True):
+        b = _read_build(e.path) or {}
+        rec = b.get("record") or {}
+        if e.name != spec.name or not e.ok or \
+                {k: v for k, v in rec.items() if k not in ("variants", "lanes")} != bare:
+            continue
+        same_cpu = ("lanes" not in rec and not lanes) or rec.get("lanes") == _lane_target()
+        if set(groups) <= set(rec.get("variants", ())) and same_cpu:
+            lib = _valid(e.path, b.get("key"))
+            if lib is not None:
+                return lib
+    return None
+
+
 def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool = False,
-                  jobs: int | None = None, lanes: bool = False):
+                  jobs: int | None = None, lanes: bool = False, variants=None):
     """Generate, compile (or fetch from the cache) and load a user model.
 
     Parameters
@@ -384,14 +496,18 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     force : bool
         Rebuild even if the cache has this build.
     jobs : int, optional
-        Parallel compiler processes (default: the number of CPUs, at most 4 — there are four
-        C files).
+        Parallel compiler processes (default: the number of CPUs, at most 4).
     lanes : bool
         Also build the lane forms of the stage functions (``smic.sweep(..., lanes=...)``: W runs
         per call, bit for bit the single runs) at this CPU's widest native width, ``W`` =
         ``_core.native_lane_width()``: about twice the compile time.  False (the default) builds
         none, but loads a cached build that has them if there is one (the same results; a
         config's ``model_file`` then keeps the lanes of an earlier ``lanes=True``).
+    variants : None, "all" or sequence of str
+        The closed-loop variant groups to build (``smic_codegen.sources.VARIANT_GROUPS``; the
+        default groups are always included).  None (the default): the default groups, or any
+        cached build with more; the others are compiled on first use by the runs that need them
+        (:func:`ensure_functions`).  "all": every group (what the built-ins hold).
 
     Returns
     -------
@@ -402,7 +518,8 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     Raises
     ------
     ConfigError
-        Invalid description (names the field), or its name is a built-in model's.
+        Invalid description (names the field), or its name is a built-in model's, or bad
+        ``jobs``, ``lanes`` or ``variants``.
     CompileError
         No C compiler or CasADi, the compiler failed (the message has its output), or the
         library cannot be loaded.
@@ -410,6 +527,7 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ConfigError(f"jobs = {jobs!r}: expected a whole number >= 1 of compiler "
                           "processes (or None: one per CPU, at most 4)")
+    groups = _groups(DEFAULT_GROUPS if variants is None else variants)
     spec = _as_spec(spec)
     if _core.is_builtin_model(spec.name):
         raise ConfigError(f"name = {spec.name!r}: that is a built-in model; give the user model "
@@ -418,50 +536,14 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
         raise ConfigError(f"lanes = {lanes!r}: expected True (also build the lane forms) or "
                           "False")
     root = Path(cache).expanduser() if cache is not None else cache_dir()
-    lib = None
-    if not lanes and not force:  # a cached build with lane forms serves too
-        key, record = build_key(spec, lanes=True)
-        lib = _valid(_entry_dir(root, spec.name, key), key)
+    lib = None if force else _find_cached(root, spec, lanes, groups)
     if lib is None:
-        key, record = build_key(spec, lanes=lanes)
-    entry = _entry_dir(root, spec.name, key)
-    lib = lib or (None if force else _valid(entry, key))
-    if lib is None:
+        key, record = build_key(spec, lanes=lanes, variants=groups)
+        entry = _entry_dir(root, spec.name, key)
         with _locked(entry.with_name(entry.name + ".lock")):
             lib = None if force else _valid(entry, key)  # another process may have built it
             if lib is None:
-                if entry.exists():
-                    log.info("smic: rebuilding %s (cache entry %s is incomplete or corrupted)",
-                             spec.name, entry)
-                    shutil.rmtree(entry)
-                tmp = entry.with_name(f"{entry.name}.tmp-{os.getpid()}-{secrets.token_hex(3)}")
-                shutil.rmtree(tmp, ignore_errors=True)
-                tmp.mkdir(parents=True)
-                try:
-                    b = _build(spec, key, record, tmp,
-                               jobs or min(4, os.cpu_count() or 1))
-                    (tmp / "build.json").write_text(json.dumps(b, indent=1) + "\n")
-                    os.replace(tmp, entry)
-                except BaseException as exc:
-                    failed_log = tmp / "compile.log"
-                    kept = None
-                    if failed_log.exists():  # keep the compiler's output of a failed build
-                        kept = root / "logs" / f"{entry.name}.log"
-                        kept.parent.mkdir(parents=True, exist_ok=True)
-                        shutil.move(str(failed_log), kept)
-                    shutil.rmtree(tmp, ignore_errors=True)
-                    if kept is not None and isinstance(exc, CompileError):
-                        raise CompileError(f"{exc}\n(full compiler output: {kept})") from None
-                    raise
-                log.info("smic: compiled %s in %.2f s into %s", spec.name, b["seconds"]["total"],
-                         entry)
-                with open(root / "builds.log", "a") as fh:  # one line per build (audit, tests)
-                    fh.write(f"{b['created']} {spec.name} {key} {b['seconds']['total']:.3f}s "
-                             f"pid={os.getpid()}\n")
-                lib = _valid(entry, key)
-                if lib is None:
-                    raise CompileError(f"model {spec.name}: the fresh build in {entry} does not "
-                                       "verify (disk full or concurrent deletion?)")
+                lib = _build_entry(spec, key, record, root, entry, jobs)
     try:
         core = _core.load_model_library(str(lib))
     except (RuntimeError, ValueError) as exc:
@@ -469,16 +551,83 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     return register_loaded(Model(core))
 
 
-def is_cached(spec, cache: str | os.PathLike | None = None, lanes: bool = False) -> bool:
-    """True if :func:`compile_model` (with ``lanes``) would load ``spec`` from the cache without
-    building it."""
+def _build_entry(spec, key: str, record: dict, root: Path, entry: Path, jobs) -> Path:
+    """Build ``entry`` (the caller holds its lock); return its verified library."""
+    if entry.exists():
+        log.info("smic: rebuilding %s (cache entry %s is incomplete or corrupted)",
+                 spec.name, entry)
+        shutil.rmtree(entry)
+    tmp = entry.with_name(f"{entry.name}.tmp-{os.getpid()}-{secrets.token_hex(3)}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    try:
+        b = _build(spec, key, record, tmp, jobs or min(4, os.cpu_count() or 1),
+                   _reusable_objects(root, spec.name))
+        (tmp / "build.json").write_text(json.dumps(b, indent=1) + "\n")
+        os.replace(tmp, entry)
+    except BaseException as exc:
+        failed_log = tmp / "compile.log"
+        kept = None
+        if failed_log.exists():  # keep the compiler's output of a failed build
+            kept = root / "logs" / f"{entry.name}.log"
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            shutil.move(str(failed_log), kept)
+        shutil.rmtree(tmp, ignore_errors=True)
+        if kept is not None and isinstance(exc, CompileError):
+            raise CompileError(f"{exc}\n(full compiler output: {kept})") from None
+        raise
+    log.info("smic: compiled %s (variant groups %s) in %.2f s into %s", spec.name,
+             ", ".join(b["variants"]), b["seconds"]["total"], entry)
+    with open(root / "builds.log", "a") as fh:  # one line per build (audit, tests)
+        fh.write(f"{b['created']} {spec.name} {key} {b['seconds']['total']:.3f}s "
+                 f"pid={os.getpid()}\n")
+    lib = _valid(entry, key)
+    if lib is None:
+        raise CompileError(f"model {spec.name}: the fresh build in {entry} does not "
+                           "verify (disk full or concurrent deletion?)")
+    return lib
+
+
+def ensure_functions(model: str, names, cache: str | os.PathLike | None = None) -> Model:
+    """Make the registered model ``model`` hold the generated functions ``names``: compile the
+    variant groups they belong to if its library lacks them (a superset build, logged at INFO,
+    cached under its own key), and return the model that holds them (also what
+    ``get_model(model)`` returns from now on).
+
+    Raises
+    ------
+    CompileError
+        A built-in without the function, or a name that no variant group of the model has.
+    """
+    from .models import get_model
+
+    m = get_model(model)
+    missing = [n for n in names if n not in m.functions]
+    if not missing:
+        return m
+    groups = m.manifest.get("variants", {}).get("groups", {})
+    need = {g for n in missing for g, fns in groups.items() if n in fns}
+    lacking = [n for n in missing if not any(n in fns for fns in groups.values())]
+    if m.builtin or lacking:
+        raise CompileError(f"model {model}: no generated function {', '.join(lacking or missing)}"
+                           f" (it has: {', '.join(m.functions)})")
+    held = m.manifest["variants"]["built"]
+    if cache is None:  # the cache the library came from: <cache>/models/<entry>/<library>
+        cache = Path(m.library).parents[2]
+    log.info("smic: model %s: compiling the variant group(s) %s for %s (first use)", model,
+             ", ".join(sorted(need)), ", ".join(missing))
+    return compile_model(m.spec, cache=cache, lanes=bool(m.manifest["lanes"]["widths"]),
+                         variants=[*held, *need])
+
+
+def is_cached(spec, cache: str | os.PathLike | None = None, lanes: bool = False,
+              variants=None) -> bool:
+    """True if :func:`compile_model` (with ``lanes`` and ``variants``) would load ``spec`` from
+    the cache without building it."""
     spec = _as_spec(spec)
     root = Path(cache).expanduser() if cache is not None else cache_dir()
-    for with_lanes in ((True,) if lanes else (True, False)):
-        key, _ = build_key(spec, lanes=with_lanes)
-        if _valid(_entry_dir(root, spec.name, key), key) is not None:
-            return True
-    return False
+    return _find_cached(root, spec, lanes,
+                        _groups(DEFAULT_GROUPS if variants is None else variants)) is not None
 
 
 def _builtins() -> list[str]:

@@ -260,12 +260,22 @@ class Model:
         Raises
         ------
         KeyError
-            Unknown function name (the message lists the available ones).
+            Unknown function name (the message lists the available ones), or a function of a
+            variant group this library was built without (the message says how to build it).
         ConfigError
             Wrong number of inputs, wrong shape or a non-real dtype.
         """
         spec = self._fspec.get(function)
         if spec is None:
+            variants = self.manifest.get("variants", {})
+            for group, names in variants.get("groups", {}).items():
+                if function in names:  # compiled on first use by the runs that call it
+                    raise KeyError(
+                        f"{function}: this library of model {self.name} was built without the "
+                        f"variant group {group!r} ({', '.join(variants['built'])} only); "
+                        f"smic.compile.ensure_functions({self.name!r}, [{function!r}]) or "
+                        "smic.compile_model(spec, variants='all') builds it, or run a config "
+                        "that needs it")
             return self._core.eval(function, [])  # KeyError listing the available functions
         if len(inputs) != len(spec):
             raise ConfigError(f"{function}: expected {len(spec)} inputs "

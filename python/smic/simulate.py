@@ -16,6 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import _core
+from .compile import ensure_functions
 from .config import Config
 from .control import compensator_gains
 from .exceptions import ConfigError, LimitWarning, SimulationError
@@ -405,6 +406,8 @@ def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
     dt_key = None if u_fixed is None else run.u_fixed.tobytes()
     if dt_key not in entry.dt_ok and not check_dt(cfg, run, stacklevel=3):
         entry.dt_ok.add(dt_key)
+    # a variant group of a user model the library lacks is compiled now (first use)
+    model = ensure_functions(cfg.model, _core.stage_functions(run.options))
     out = _core.simulate(_core.get_model(cfg.model), run.options)
     # the cached meta is shared between runs of one Config: give each result its own lists
     meta = {k: (list(v) if isinstance(v, list) else v) for k, v in run.meta.items()}

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
+from .compile import ensure_functions
 from .models import get_model
 
 #: warn when dt exceeds this fraction of the stability limit of a mode
@@ -251,9 +252,11 @@ def modes(cfg, run) -> list[Mode]:
             a = c.k_s[i] / c.phi[i]
             out.append(Mode(f"sliding loop of task row {row} (controller.k_s / controller.phi, "
                             f"controller.beta)", np.array([[-a, -c.beta[i]], [1.0, 0.0]]), 0))
-    # the whole closed loop, linearised at t = 0
+    # the whole closed loop, linearised at t = 0: the stage function the run calls (the same
+    # math whichever variant the run selects; a user model's missing variant compiles now)
+    fname = _core.stage_functions(run.options)[0]
+    model = ensure_functions(cfg.model, [fname])
     x, args = _initial_inputs(model, run)
-    fname = "cl_rhs_rigid" if cfg.sim.plant == "rigid" else "cl_rhs"
     nx = x.size
     A = np.empty((nx, nx))
     for j in range(nx):

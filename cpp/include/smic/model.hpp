@@ -20,6 +20,16 @@ enum class PlantVariant : int {
   kRigid = 1,     ///< slow model (8): y locked to the road input
 };
 
+/// The closed-loop stage functions, indexed by stage_variant(): each a variant of
+/// codegen/smic_codegen/closed_loop.py; a user model's library may lack some (variant groups
+/// compiled on first use, smic.compile): their indices in Model::f_rhs are then -1.
+inline constexpr const char* kStageFunctions[3] = {"cl_rhs", "cl_rhs_rigid", "cl_rhs_nominal"};
+
+/// Index into Model::f_rhs / f_rhs_aux of the closed loop a run with this plant calls.
+inline int stage_variant(PlantVariant plant, bool nominal) {
+  return plant == PlantVariant::kRigid ? 1 : (nominal ? 2 : 0);
+}
+
 /// Immutable model: dimensions, function table and manifest.  Shared by all runs and threads.
 struct Model {
   std::string name;       // registry name
@@ -45,7 +55,8 @@ struct Model {
   const FunctionEntry* functions = nullptr;  // table of generated functions
   int n_functions = 0;
   // indices of the hot-path functions in `functions`
-  int f_rhs[3] = {-1, -1, -1};      // cl_rhs, cl_rhs_rigid, cl_rhs_nominal
+  // -1: not in this library (validate() refuses a run that needs it, naming the function)
+  int f_rhs[3] = {-1, -1, -1};      // kStageFunctions: cl_rhs, cl_rhs_rigid, cl_rhs_nominal
   int f_rhs_aux[3] = {-1, -1, -1};  // the same with the recorded channels (*_aux)
   int f_init = -1;              // cl_init
   int f_qdot = -1;              // qdot: q' = S(q) v (nonholonomic semi-implicit Euler)

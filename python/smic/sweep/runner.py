@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import _core
 from ..analysis import MetricParams, metric_channel_indices, metric_names
+from ..compile import ensure_functions
 from ..config import Config
 from ..exceptions import ConfigError
 from ..models import get_model
@@ -186,6 +187,7 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
     """
     model = get_model(base.model)
     core_model = _core.get_model(base.model)
+    held = set(core_model.functions)
     lanes = _resolve_lanes(lanes, core_model)
     channels = metric_channel_indices(model)
     builder = _Builder(base)
@@ -228,6 +230,15 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
                     raw.message[pos] = f"{type(exc).__name__}: {exc}"
                     done_before[0] += 1
                     continue
+                stage = _core.stage_functions(run.options)
+                if not held.issuperset(stage):  # a user model's variant group, on first use
+                    if entries:  # end this chunk here; the next starts on the new library
+                        stop = pos
+                        break
+                    ensure_functions(base.model, stage)
+                    core_model = _core.get_model(base.model)
+                    held = set(core_model.functions)
+                    job = _core.BatchJob(core_model, channels, traj_every)
                 job.add(run.options, MetricParams.of(cfg, model).core())
                 entries.append((pos, cfg if keep_cfg else None, run.meta if keep_cfg else None))
             if running is not None:
