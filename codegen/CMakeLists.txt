@@ -30,7 +30,7 @@ message(STATUS "smic: lane forms of the built-ins ${SMIC_LANES}")
 
 file(GLOB_RECURSE _codegen_py CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/smic_codegen/*.py")
 # The C files and their flags come from the generator (smic_codegen/sources.py, no CasADi): the
-# stage functions at -O2 -fno-math-errno, the rest at -O1 -fno-math-errno, the same flags as
+# stage functions at -O2 -fno-math-errno, the rest at -Og -fno-math-errno, the same flags as
 # smic.compile_model uses for user models, so a built-in re-described as a user model runs
 # bitwise identically.  -O3 buys nothing for the long straight-line CasADi code (callgrind: the
 # same instruction count for model 1, bench/README.md) and compiles slower; -fno-math-errno lets

@@ -367,3 +367,95 @@ def test_jobs_is_validated_and_is_cached_reports_the_cache(cache, tiny_file):
     assert not smic_compile.is_cached(tiny_file)
     smic.compile_model(tiny_file, jobs=1)
     assert smic_compile.is_cached(tiny_file) and len(_builds(cache)) == 1
+
+
+# --- variant groups compiled on first use --------------------------------------------------------
+
+TINY_RUN = dict(sim={"t_final": 0.3, "q0": [0.0, 0.4], "record_every": 1}, task={"F_d": 1.0},
+                controller={"K_m": 100.0, "B_m": 20.0, "K_f": 0.02, "k_s": 2.0, "beta": 400.0},
+                environment={"surface": {"normal": [1.0, 0.0], "offset": 0.47,
+                                         "stiffness": 1000.0}})
+
+
+def _tiny_config(overrides=None):
+    cfg = smic.Config.from_dict({"model": "tiny", "name": "tiny-wall", **TINY_RUN})
+    return cfg.replace(overrides) if overrides else cfg
+
+
+@pytest.mark.parametrize("overrides, group", [
+    ({"controller.slow_configuration": "quasi_static"}, "general"),
+    ({"sim.plant": "rigid"}, "rigid"),
+])
+def test_a_missing_variant_compiles_on_first_use_and_runs_bitwise(cache, tiny_file, tmp_path,
+                                                                  caplog, overrides, group):
+    m = smic.compile_model(tiny_file)
+    built = m.manifest["variants"]["built"]
+    assert built == list(DEFAULT_GROUPS) and len(_builds(cache)) == 1
+    stage = m.manifest["variants"]["groups"][group][0]
+    assert stage not in m.functions
+    with pytest.raises(KeyError, match=f"without the variant group '{group}'"):
+        m.evaluate(stage)
+    # the core refuses a run of a missing variant, naming the function (never calls it)
+    run = smic.prepare(_tiny_config(overrides))
+    with pytest.raises(ValueError, match=f"calls {stage}, which its library"):
+        smic._core.simulate(smic._core.get_model("tiny"), run.options)
+    with caplog.at_level("INFO", logger="smic.compile"):
+        lazy = smic.simulate(_tiny_config(overrides))
+    assert f"compiling the variant group(s) {group}" in caplog.text
+    assert len(_builds(cache)) == 2 and stage in smic.get_model("tiny").functions
+    b = json.loads((Path(smic.get_model("tiny").library).parent / "build.json").read_text())
+    assert b["variants"] == [g for g in ("nominal", "general", "rigid") if g in (*built, group)]
+    # only the new group was compiled: the others' objects are the first build's
+    reused = [f for f, t in b["seconds"]["files_cpu"].items() if t == 0.0]
+    assert any("terms" in f for f in reused) and any("cl_nominal" in f for f in reused)
+    assert not any(f"cl_{group}" in f for f in reused)
+    # a second call finds the superset build; a default run needs no build
+    smic.simulate(_tiny_config(overrides))
+    smic.simulate(_tiny_config())
+    assert len(_builds(cache)) == 2
+    # the same run on a library built with every group, in another cache: bit for bit
+    full = smic.compile_model(tiny_file, cache=tmp_path / "full", variants="all")
+    assert set(full.functions) > set(m.functions)
+    ref = smic.simulate(_tiny_config(overrides))
+    assert smic.get_model("tiny").library == full.library
+    assert lazy.success and np.array_equal(lazy.data, ref.data)
+    assert np.array_equal(lazy.time, ref.time)
+
+
+def test_variant_keys_and_bad_variants(cache, tiny_file):
+    spec = smic.ModelSpec.from_toml(tiny_file)
+    k_default, rec = smic_compile.build_key(spec)
+    k_all, rec_all = smic_compile.build_key(spec, variants="all")
+    assert k_default != k_all and rec["variants"] == list(DEFAULT_GROUPS)
+    assert rec_all["variants"] == ["nominal", "general", "rigid"]
+    # the default groups are always in; order does not matter
+    assert smic_compile.build_key(spec, variants=["rigid"])[0] == \
+        smic_compile.build_key(spec, variants=["rigid", "nominal"])[0]
+    for bad in ("some", ["nominal", "fast"], 3):
+        with pytest.raises(smic.ConfigError, match="variants = "):
+            smic.compile_model(tiny_file, variants=bad)
+    # an all-groups build serves a default request (and is_cached says so)
+    smic.compile_model(tiny_file, variants="all")
+    assert smic_compile.is_cached(tiny_file)
+    assert smic_compile.is_cached(tiny_file, variants=["general"])
+    m = smic.compile_model(tiny_file)
+    assert len(_builds(cache)) == 1 and "cl_rhs" in m.functions
+
+
+def test_build_json_records_the_breakdown_and_the_cli_prints_it(cache, tiny_file, capsys):
+    from smic.cli import main
+
+    assert main(["compile", str(tiny_file)]) == 0
+    text = capsys.readouterr().out
+    m = smic.get_model("tiny")
+    b = json.loads((Path(m.library).parent / "build.json").read_text())
+    sec = b["seconds"]
+    names = {p.name for p in (Path(m.library).parent / "src" / "tiny").glob("*.c")}
+    assert set(sec["files"]) == set(sec["files_cpu"]) == names
+    assert all(t > 0 for t in sec["files_cpu"].values())
+    assert sec["codegen"] > 0 and sec["link"] > 0 and sec["total"] >= sec["compile"]
+    assert "variant groups: nominal" in text and "codegen" in text
+    for name in names:
+        assert name in text
+    assert b["flags"]["smic_tiny_cl_nominal.c"][0] == "-O2"
+    assert b["flags"]["smic_tiny_terms1.c"][0] == smic_compile.RARE_C_FLAGS[0]

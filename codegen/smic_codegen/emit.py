@@ -334,14 +334,19 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
     if lanes:  # from the very Function objects the scalar C was generated from
         texts[lanes_stem(name)] = lane_c([renamed[n] for n in manifest["lanes"]["functions"]],
                                          widths=lanes, clones=clones)
-    banner = (f"/* smic generated code for model '{name}' (codegen {__version__}, "
-              f"CasADi {ca.__version__}, hash {manifest['content_hash'][:16]}). "
-              "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
+    def banner(what: str) -> str:
+        return (f"/* smic generated code for model '{name}' (codegen {__version__}, "
+                f"CasADi {ca.__version__}, {what}). "
+                "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
+
+    # a unit's banner does not name the library's hash: its text (and object file) stays the
+    # same whatever else the library holds, so a superset build reuses its object
     for st, (c_text, h_text) in texts.items():
-        _write_if_changed(mdir / f"{st}.c", banner + c_text)
-        _write_if_changed(mdir / f"{st}.h", banner + h_text)
+        _write_if_changed(mdir / f"{st}.c", banner("unit " + st) + c_text)
+        _write_if_changed(mdir / f"{st}.h", banner("unit " + st) + h_text)
     entry = mdir / f"smic_{name}_entry.c"
-    _write_if_changed(entry, entry_c(name, manifest, banner, stems))
+    _write_if_changed(entry, entry_c(name, manifest,
+                                     banner(f"hash {manifest['content_hash'][:16]}"), stems))
     _write_if_changed(mdir / "manifest.json", json.dumps(manifest, indent=2) + "\n")
     kinds = {mdir / f"{st}.c": kind for st, kind in model_units(name, groups, bool(lanes))}
     return GeneratedModel(name, mdir, list(kinds), manifest, kinds)

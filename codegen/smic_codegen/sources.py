@@ -32,10 +32,12 @@ TERMS_PARTS = 2
 #: compiler flags per kind of unit.  Stage functions: -O2 (-O3 buys nothing on the long
 #: straight-line code, bench/README.md); -fno-math-errno lets GCC inline sqrt and merge sin/cos
 #: of one angle (no -ffast-math: NaN/Inf semantics kept, so divergence detection works).  The
-#: rarely called rest (record-rate twins, the model API, the entry table) at -O1, which
-#: compiles about a third faster; IEEE semantics are the same at both levels (no reassociation,
-#: no contraction on the baseline ISA), so the results do not depend on the level.
-UNIT_FLAGS = {"stage": ("-O2", "-fno-math-errno"), "rare": ("-O1", "-fno-math-errno")}
+#: rarely called rest (record-rate twins, the model API, the entry table) at -Og, which GCC
+#: compiles in about half the CPU time of -O1 and 1/3 of -O2 (UR5 twin: 1.9 / 3.3 / ~5 s) for
+#: +1 % on a Panda step recorded every 5th step (-O0: +12 %).  IEEE semantics are the same at
+#: every level (no reassociation; no contraction on the baseline ISA), so results do not
+#: depend on it (checked: tests/test_compile.py, the user twin of model 1 bit for bit).
+UNIT_FLAGS = {"stage": ("-O2", "-fno-math-errno"), "rare": ("-Og", "-fno-math-errno")}
 
 
 def unit_name(group: str | None, stage: bool, part: int = 1) -> str:

@@ -30,7 +30,8 @@ function can never be called) under its own key, which reuses the object files o
 build whose C is unchanged (each function's file does not depend on the groups), so only the
 new group is compiled.  ``compile_model(spec, variants="all")`` builds every group at once.
 ``build.json`` records the time of each step: ``seconds`` = codegen, one entry per C file
-(``files``), link, compile (wall time of the C compiles and the link), total.
+(``files``: wall time; ``files_cpu``: the compiler's CPU time, 0 for a reused object), link,
+compile (wall time of the C compiles and the link), total.
 """
 
 from __future__ import annotations
@@ -333,17 +334,28 @@ def clear_cache(name: str | None = None, root: str | os.PathLike | None = None) 
 
 
 # --- compile -----------------------------------------------------------------------------------
-def _run(cmd: list[str], cwd: Path, what: str) -> None:
-    try:
-        out = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
-    except OSError as exc:
-        raise CompileError(f"{what}: cannot run {cmd[0]}: {exc}") from None
-    if out.returncode != 0:
-        (cwd / "compile.log").write_text(" ".join(cmd) + "\n" + out.stdout + out.stderr)
-        raise CompileError(f"{what} failed (exit {out.returncode}); command: {' '.join(cmd)}\n"
-                           f"{(out.stderr or out.stdout).strip()[-2000:]}")
-    if out.stderr.strip():  # warnings of a successful compile: not silenced, not fatal
-        log.warning("%s: compiler warnings:\n%s", what, out.stderr.strip()[-2000:])
+def _run(cmd: list[str], cwd: Path, what: str) -> float:
+    """Run a compiler command in ``cwd``; return its CPU time [s] (user + system, so a loaded
+    machine does not inflate it)."""
+    import tempfile
+
+    with tempfile.TemporaryFile("w+") as fout, tempfile.TemporaryFile("w+") as ferr:
+        try:
+            proc = subprocess.Popen(cmd, cwd=cwd, stdout=fout, stderr=ferr, text=True)
+        except OSError as exc:
+            raise CompileError(f"{what}: cannot run {cmd[0]}: {exc}") from None
+        _, status, usage = os.wait4(proc.pid, 0)  # the child's own resource usage
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        fout.seek(0)
+        ferr.seek(0)
+        stdout, stderr = fout.read(), ferr.read()
+    if proc.returncode != 0:
+        (cwd / "compile.log").write_text(" ".join(cmd) + "\n" + stdout + stderr)
+        raise CompileError(f"{what} failed (exit {proc.returncode}); command: {' '.join(cmd)}\n"
+                           f"{(stderr or stdout).strip()[-2000:]}")
+    if stderr.strip():  # warnings of a successful compile: not silenced, not fatal
+        log.warning("%s: compiler warnings:\n%s", what, stderr.strip()[-2000:])
+    return usage.ru_utime + usage.ru_stime
 
 
 def _groups(variants) -> tuple[str, ...]:
@@ -418,18 +430,20 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> d
         return list(unit_flags[kind])
 
     okeys = {src: _object_key(ident, flags_of(src), src) for src in gen.sources}
-    seconds: dict = {}
+    seconds: dict = {}  # wall time per file
+    cpu_seconds: dict = {}  # the compiler's CPU time per file (what a quiet machine needs)
 
     def cc(src: Path) -> None:
         obj = tmp / "obj" / (src.stem + ".o")
         t = time.perf_counter()
         if okeys[src] in reuse:  # the same C, compiler and flags: the object of an earlier build
             shutil.copyfile(reuse[okeys[src]], obj)
-            seconds[src.name] = 0.0
+            seconds[src.name] = cpu_seconds[src.name] = 0.0
             return
-        _run([*cmd, *flags_of(src), *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)], tmp,
-             f"compiling {src.name}")
+        cpu = _run([*cmd, *flags_of(src), *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)],
+                   tmp, f"compiling {src.name}")
         seconds[src.name] = round(time.perf_counter() - t, 3)
+        cpu_seconds[src.name] = round(cpu, 3)
 
     t1 = time.perf_counter()
     # largest first, so the last file to finish is a small one and both cores stay busy
@@ -454,6 +468,7 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> d
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "seconds": {"codegen": round(t_gen, 3),
                     "files": {s.name: seconds[s.name] for s in order},
+                    "files_cpu": {s.name: cpu_seconds[s.name] for s in order},
                     "link": round(t_end - t_link, 3), "compile": round(t_end - t1, 3),
                     "total": round(time.perf_counter() - t0, 3)},
         "python": sys.version.split()[0],
@@ -612,8 +627,6 @@ def ensure_functions(model: str, names, cache: str | os.PathLike | None = None) 
         raise CompileError(f"model {model}: no generated function {', '.join(lacking or missing)}"
                            f" (it has: {', '.join(m.functions)})")
     held = m.manifest["variants"]["built"]
-    if cache is None:  # the cache the library came from: <cache>/models/<entry>/<library>
-        cache = Path(m.library).parents[2]
     log.info("smic: model %s: compiling the variant group(s) %s for %s (first use)", model,
              ", ".join(sorted(need)), ", ".join(missing))
     return compile_model(m.spec, cache=cache, lanes=bool(m.manifest["lanes"]["widths"]),
