@@ -31,7 +31,9 @@ import smic  # noqa: E402
 #: user models of the generic tests: a hand-written TOML robot and a URDF arm on a flexible base
 USER_MODEL_FILES = (ROOT / "docs" / "examples" / "arm3_on_flexible_base.toml",
                     ROOT / "tests" / "data" / "spatial4_on_flexible_base.toml")
-USER_MODELS = [smic.compile_model(f).name for f in USER_MODEL_FILES]
+#: every variant group: the generic tests check every generated function, as on the built-ins
+#: (the groups compiled on first use: tests/test_compile.py)
+USER_MODELS = [smic.compile_model(f, variants="all").name for f in USER_MODEL_FILES]
 MODELS = smic.list_models()
 
 

@@ -207,6 +207,19 @@ class Tree:
             out[j.name] = (Rrel.T, r, s, j.kind[0] == "R")
         return out
 
+    @staticmethod
+    def _composite(bodies):
+        """Mass, first moment ``h = sum m c`` and inertia about the joint origin (parallel-axis
+        theorem) of bodies on one joint frame (joint-frame axes)."""
+        eye = ca.SX.eye(3)
+        m, h, Io = 0, ca.SX.zeros(3), ca.SX.zeros(3, 3)
+        for b in bodies:
+            c = _v(b.com)
+            m = m + b.mass
+            h = h + b.mass * c
+            Io = Io + _m(b.inertia) + b.mass * (ca.dot(c, c) * eye - ca.mtimes(c, c.T))
+        return m, h, Io
+
     # -- CRBA -----------------------------------------------------------------------------------
     def mass_matrix(self, q, nq: int) -> ca.SX:
         """Joint-space inertia matrix M(q) (nq x nq) by the composite-rigid-body algorithm.
@@ -220,13 +233,7 @@ class Tree:
         eye = ca.SX.eye(3)
         comp = {}
         for j in reversed(self.joints):
-            m, h, Io = 0, ca.SX.zeros(3), ca.SX.zeros(3, 3)
-            for b in self.bodies:
-                if b.joint == j.name:
-                    c = _v(b.com)
-                    m = m + b.mass
-                    h = h + b.mass * c
-                    Io = Io + _m(b.inertia) + b.mass * (ca.dot(c, c) * eye - ca.mtimes(c, c.T))
+            m, h, Io = self._composite([b for b in self.bodies if b.joint == j.name])
             for ch in self.children[j.name]:
                 mc, hc, Ic = comp[ch]
                 E, d, _, _ = L[ch]
@@ -292,9 +299,16 @@ class Tree:
         for j in reversed(self.joints):
             Fj, Nj = ca.SX.zeros(3), ca.SX.zeros(3)
             wj, dwj, aj = w[j.name], dw[j.name], acc[j.name]
-            for b in self.bodies:
-                if b.joint != j.name:
-                    continue
+            bodies = [b for b in self.bodies if b.joint == j.name]
+            if len(bodies) > 1:
+                # several bodies on one joint frame (URDF links joined by fixed joints): one
+                # composite rigid body — mass m, first moment h, inertia Io about the joint
+                # origin — so the velocity-dependent terms are formed once, not per body
+                m, h, Io = self._composite(bodies)
+                Fj = m * aj + ca.cross(dwj, h) + ca.cross(wj, ca.cross(wj, h))
+                Nj = ca.mtimes(Io, dwj) + ca.cross(wj, ca.mtimes(Io, wj)) + ca.cross(h, aj)
+                bodies = []
+            for b in bodies:
                 c, Ib = _v(b.com), _m(b.inertia)
                 f = b.mass * (aj + ca.cross(dwj, c) + ca.cross(wj, ca.cross(wj, c)))
                 Fj = Fj + f

@@ -551,6 +551,9 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
         raise ConfigError(f"lanes = {lanes!r}: expected True (also build the lane forms) or "
                           "False")
     root = Path(cache).expanduser() if cache is not None else cache_dir()
+    loaded = None if force else _loaded_superset(root, spec, lanes, groups)
+    if loaded is not None:  # never replace a loaded build by one with fewer variant groups
+        return loaded
     lib = None if force else _find_cached(root, spec, lanes, groups)
     if lib is None:
         key, record = build_key(spec, lanes=lanes, variants=groups)
@@ -564,6 +567,32 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
     except (RuntimeError, ValueError) as exc:
         raise CompileError(f"model {spec.name}: {exc}") from None
     return register_loaded(Model(core))
+
+
+def _loaded_superset(root: Path, spec, lanes: bool, groups):
+    """The model registered under ``spec.name`` if it is an intact build in the cache ``root``
+    of the same record (description, generator, compiler, flags) holding at least ``groups``
+    (and lane forms if ``lanes``), else None: loading a smaller build would take functions
+    away from the running process."""
+    from .models import get_model
+
+    if spec.name not in _core.list_models():
+        return None
+    m = get_model(spec.name)
+    entry = Path(m.library).parent if m.library else None
+    if entry is None or entry.parents[1] != root:
+        return None
+    b = _read_build(entry)
+    if not b or _valid(entry, b.get("key")) is None:
+        return None
+    _, record = build_key(spec, lanes=lanes, variants=groups)
+    rec = b.get("record") or {}
+    if {k: v for k, v in rec.items() if k not in ("variants", "lanes")} != \
+            {k: v for k, v in record.items() if k not in ("variants", "lanes")}:
+        return None
+    if not set(groups) <= set(rec.get("variants", ())) or (lanes and "lanes" not in rec):
+        return None
+    return m
 
 
 def _build_entry(spec, key: str, record: dict, root: Path, entry: Path, jobs) -> Path:

@@ -43,8 +43,14 @@ def _random_inputs(fn, rng, model):
 
 def test_every_generated_function_matches_casadi(any_model, oracle, rng):
     fns = oracle[any_model.name]
-    assert set(fns) == set(any_model.functions)
+    # a user model's library lacks the variant groups compiled on first use, nothing else
+    variants = any_model.manifest["variants"]
+    lazy = {f for g, names in variants["groups"].items() if g not in variants["built"]
+            for f in names}
+    assert set(fns) - lazy == set(any_model.functions)
     for name, fn in fns.items():
+        if name in lazy:
+            continue
         for _ in range(20):
             ins = _random_inputs(fn, rng, any_model)
             got = any_model.evaluate(name, *ins)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import scaling
+
 
 def _f(v, nd=0):
     return "–" if v is None else f"{v:,.{nd}f}"
@@ -125,6 +127,7 @@ def markdown(out: dict) -> str:
             L.append(f"| `{name}` | {_f(b['cpu_median'], 1)} | {_f(b['cpu_min'], 1)} | "
                      f"{100 * b['cpu_cv']:.1f}% | {_f(b['real_median'], 1)} | "
                      f"{int(b['steps']) if b.get('steps') else ''} | {per} |")
+    L += scaling.markdown(out)
     L += ["", "`batch/8x1s/threads:T`: eight 1-s runs of the scenario on the batch runner "
           "(`smic::BatchJob`, metrics and trajectories off) with T pool threads; wall-clock time "
           "per run-step, job setup included. Sweep throughput from Python (config translation "
