@@ -9,6 +9,8 @@ the tutorial robot (docs/examples/arm3_on_flexible_base.toml), a URDF arm on a f
 process so nothing is memoised); then times N closed-loop RK4 steps of the built-in model 1, its
 user twin and the tutorial robot, and reports ns/step and the ratio to the built-in model 1
 measured in the same run (the twin's ratio should be 1: same code, other linking).
+The compile breakdown per C file and the step cost against nq (12-coordinate cases included)
+are ``bench/python/smic_bench/scaling.py`` (part of ``bench/run.py``).
 """
 
 from __future__ import annotations

@@ -11,16 +11,17 @@
 namespace smic {
 namespace {
 using Vec = Eigen::Map<Eigen::VectorXd>;
-const char* const kStageNames[3] = {"cl_rhs", "cl_rhs_rigid", "cl_rhs_nominal"};
+const auto& kStageNames = kStageFunctions;  // model.hpp: the stage functions by variant
 constexpr int kWidths[] = {2, 4, 8};
 }  // namespace
 
 std::vector<int> lane_widths(const Model& model) {
   std::vector<int> w;
   for (int width : kWidths) {
-    bool all = true;
+    bool all = true;  // every stage function the library holds (variant groups) has this form
     for (const char* n : kStageNames)
-      all = all && model.find(std::string(n) + ".lanes" + std::to_string(width)) >= 0;
+      all = all && (model.find(n) < 0 ||
+                    model.find(std::string(n) + ".lanes" + std::to_string(width)) >= 0);
     if (all) w.push_back(width);
   }
   return w;

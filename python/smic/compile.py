@@ -475,6 +475,15 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> d
     }
 
 
+def _same_but_content(a: dict, b: dict) -> bool:
+    """Two build records that differ at most in what the library holds (variant groups, lane
+    forms): the same description, generator, compiler and flags."""
+    def bare(r):
+        return {k: v for k, v in r.items() if k not in ("variants", "lanes")}
+
+    return bare(a) == bare(b)
+
+
 def _find_cached(root: Path, spec, lanes: bool, groups) -> Path | None:
     """An intact cached library of ``spec`` holding at least ``groups`` (and the lane forms if
     ``lanes``): the entry of exactly that build, else any build of the same description with
@@ -483,12 +492,10 @@ def _find_cached(root: Path, spec, lanes: bool, groups) -> Path | None:
     lib = _valid(_entry_dir(root, spec.name, key), key)
     if lib is not None:
         return lib
-    bare = {k: v for k, v in record.items() if k not in ("variants", "lanes")}
     for e in sorted(cache_entries(root), key=lambda e: e.created, reverse=True):
         b = _read_build(e.path) or {}
         rec = b.get("record") or {}
-        if e.name != spec.name or not e.ok or \
-                {k: v for k, v in rec.items() if k not in ("variants", "lanes")} != bare:
+        if e.name != spec.name or not e.ok or not _same_but_content(rec, record):
             continue
         same_cpu = ("lanes" not in rec and not lanes) or rec.get("lanes") == _lane_target()
         if set(groups) <= set(rec.get("variants", ())) and same_cpu:
@@ -587,8 +594,7 @@ def _loaded_superset(root: Path, spec, lanes: bool, groups):
         return None
     _, record = build_key(spec, lanes=lanes, variants=groups)
     rec = b.get("record") or {}
-    if {k: v for k, v in rec.items() if k not in ("variants", "lanes")} != \
-            {k: v for k, v in record.items() if k not in ("variants", "lanes")}:
+    if not _same_but_content(rec, record):
         return None
     if not set(groups) <= set(rec.get("variants", ())) or (lanes and "lanes" not in rec):
         return None

@@ -60,6 +60,13 @@ def panda12_spec():
     return ModelSpec.from_dict(d)
 
 
+def model2_user_spec():
+    """Model 2's own description compiled as a user model (the other 12-coordinate case)."""
+    import smic
+
+    return dataclasses.replace(smic.get_model("model2").spec, name="model2_user")
+
+
 def _cases(quick: bool):
     """(label, spec or None for a built-in, config factory(model name) -> Config)."""
     import smic
@@ -109,8 +116,7 @@ def _compile_cases(quick: bool):
     if quick:
         return [("arm3 (tutorial)", EXAMPLES / "arm3_on_flexible_base.toml")]
     return [("Panda, free finger, 3 flexible (12)", panda12_spec()),
-            ("model2 as a user model (12)",
-             dataclasses.replace(smic.get_model("model2").spec, name="model2_user")),
+            ("model2 as a user model (12)", model2_user_spec()),
             ("UR5 on flexible base (9)", EXAMPLES / "ur5_on_flexible_base.toml"),
             ("Panda on flexible base (10)", EXAMPLES / "panda_on_flexible_base.toml")]
 
