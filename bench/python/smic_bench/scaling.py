@@ -150,7 +150,11 @@ def compile_breakdown(quick: bool = False) -> dict:
 
 
 def step_table(quick: bool = False, repeat: int = 7) -> dict:
-    """ns per RK4 step of each case: the cases alternated ``repeat`` times in this process."""
+    """ns per RK4 step of each case: the cases alternated ``repeat`` times in this process.
+
+    Each case runs ``n`` and ``2 n`` steps (recording only the ends); ns/step is the difference
+    of the two times over ``n``, so the per-call work (the dt check, which is repeated on every
+    call of a config that warns; the result) cancels."""
     import smic
 
     runs = {}
@@ -158,18 +162,22 @@ def step_table(quick: bool = False, repeat: int = 7) -> dict:
         name = smic.compile_model(spec).name if spec is not None else None
         cfg = make(name)
         n = 200 if quick else max(2000, int(round(0.4 / cfg.sim.dt)))
-        c = cfg.replace({"sim.t_final": n * cfg.sim.dt, "sim.record_every": n})
-        r = smic.simulate(c, on_error="return")
-        runs[label] = (c, n, smic.get_model(c.model).nq, r.success)
+        pair = [cfg.replace({"sim.t_final": k * n * cfg.sim.dt, "sim.record_every": n})
+                for k in (1, 2)]
+        ok = all(smic.simulate(c, on_error="return").success for c in pair)
+        runs[label] = (pair, n, smic.get_model(cfg.model).nq, ok)
     cpu = {k: [] for k in runs}
     for _ in range(2 if quick else repeat):
-        for label, (c, n, _, _) in runs.items():
-            t0 = time.thread_time()
-            smic.simulate(c, on_error="return")
-            cpu[label].append((time.thread_time() - t0) / n * 1e9)
+        for label, (pair, n, _, _) in runs.items():
+            t = []
+            for c in pair:
+                t0 = time.thread_time()
+                smic.simulate(c, on_error="return")
+                t.append(time.thread_time() - t0)
+            cpu[label].append((t[1] - t[0]) / n * 1e9)
     return {label: {"nq": nq, "steps": n, "success": ok, "ns_median": statistics.median(cpu[label]),
                     "ns_min": min(cpu[label])}
-            for label, (c, n, nq, ok) in runs.items()}
+            for label, (pair, n, nq, ok) in runs.items()}
 
 
 def run(s, out: dict) -> None:
@@ -199,8 +207,9 @@ def targets(out: dict) -> list:
             rows.append({"target": f"12-coordinate step <= 0.5x {BASELINE_12_NS / 1e3:.1f} us "
                                    f"({label})",
                          "value": f"{v['ns_median']:.0f} ns", "met": v["ns_median"] <= lim,
-                         "evidence": f"thread CPU, median of the alternated repetitions, "
-                                     f"{v['steps']} steps; limit {lim:.0f} ns"})
+                         "evidence": f"thread CPU of {2 * v['steps']} minus {v['steps']} "
+                                     f"steps, median of the alternated repetitions; limit "
+                                     f"{lim:.0f} ns"})
     return rows
 
 
@@ -220,8 +229,8 @@ def markdown(out: dict) -> list:
                           f"({v['size_kB'].get(f, 0):.0f})" for f in sec["files_cpu"])
         L.append(f"| {label} | {v['nq']} | {v['cold_s']:.2f} | {sec['codegen']:.2f} | "
                  f"{sec['compile']:.2f} | {files} |")
-    L += ["", "Closed-loop RK4 step (thread CPU time, the cases alternated in one process, "
-          "median):", "", "| model | nq | ns / step | min |", "|---|---:|---:|---:|"]
+    L += ["", "Closed-loop RK4 step (thread CPU time of 2n minus n steps, the cases alternated "
+          "in one process, median):", "", "| model | nq | ns / step | min |", "|---|---:|---:|---:|"]
     for label, v in sorted(sc["steps"].items(), key=lambda kv: kv[1]["nq"]):
         L.append(f"| {label} | {v['nq']} | {v['ns_median']:.0f} | {v['ns_min']:.0f} |"
                  + ("" if v["success"] else " (run failed early)"))
