@@ -93,9 +93,9 @@ def test_decimated_trajectories_are_every_nth_sample(short_cfg):
 
 
 def test_point_configs_equal_config_replace(short_cfg):
-    from smic.sweep.runner import _Builder
+    from smic.config.points import PointBuilder
 
-    b = _Builder(short_cfg)
+    b = PointBuilder(short_cfg)
     for p in MIXED:
         if p["plant.k"] > 0:
             assert b.build(p) == short_cfg.replace(p)

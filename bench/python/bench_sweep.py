@@ -39,7 +39,7 @@ import smic
 from smic import _core
 from smic.simulate import prepare
 from smic.analysis import MetricParams, metric_channel_indices
-from smic.sweep.runner import _Builder
+from smic.config.points import PointBuilder
 
 
 def _load() -> str:
@@ -67,7 +67,7 @@ def _best(fn, repeat):
 
 def _prepared(cfg, points):
     """(run inputs, metric constants of the batch runner) of every point."""
-    b = _Builder(cfg)
+    b = PointBuilder(cfg)
     model = smic.get_model(cfg.model)
     return [(prepare(c), MetricParams.of(c, model).core()) for c in map(b.build, points)]
 
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
         w, _, c = min(got[k])
         res[f"{k}_s"], res[f"{k}_cpu_s"] = w, c
     # the Python work per run, timed alone
-    b = _Builder(cfg)
+    b = PointBuilder(cfg)
     tb = _best(lambda: [b.build(p) for p in points], a.repeat)[0]
     cfgs = [b.build(p) for p in points]
     tp = _best(lambda: [prepare(c) for c in cfgs], a.repeat)[0]

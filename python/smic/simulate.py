@@ -11,12 +11,13 @@ import dataclasses
 import warnings
 import weakref
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
 from . import _core
 from .config import Config
+from .config.paths import touches
 from .control import compensator_gains
 from .exceptions import ConfigError, LimitWarning, SimulationError
 from .models import Model, get_model
@@ -30,7 +31,7 @@ _MEMO_SIZE = 256
 _PVECTORS: dict = {}     # (model, field, parameter items) -> validated parameter vector
 _EQUILIBRIA: dict = {}   # (model, p bytes, q0 bytes) -> q0 at static equilibrium
 _TASK0: dict = {}        # (model, p bytes, q0 bytes) -> (x_t(q0), p_e(q0))
-_CONTROLLERS: dict = {}  # (model, controller fields, secondary rows) -> packed pc
+_CONTROLLERS: dict = {}  # impedance/compensator fields -> their entries of pc
 
 
 def _memo(cache: dict, key, compute):
@@ -46,17 +47,6 @@ def _memo(cache: dict, key, compute):
         cache.clear()
     cache[key] = value
     return value
-
-
-def _packed_controller(model: Model, c, secondary) -> np.ndarray:
-    """:func:`pack_controller`, memoized on the (frozen) controller section; returns a copy."""
-    def hashable(v):
-        return tuple(sorted(v.items())) if isinstance(v, Mapping) else v
-
-    key = (model.name, tuple((f.name, hashable(getattr(c, f.name)))
-                             for f in dataclasses.fields(c) if f.name != "model"),
-           tuple(sorted(c.model.items())), tuple(secondary))
-    return _memo(_CONTROLLERS, key, lambda: pack_controller(model, c, secondary)).copy()
 
 
 class RunInputs:
@@ -156,18 +146,13 @@ def pack_controller(model: Model, c, secondary=()) -> np.ndarray:
         raise ConfigError("controller.gains = 'auto': the gains are not designed yet; run "
                           "cfg, report = smic.design(cfg) first (smic run and smic.sweep do "
                           "it), or give the gains and remove controller.gains")
-    mats = {k: np.array(getattr(c, k)) for k in ("M_m", "B_m", "K_m", "K_f", "F1", "F2", "A")}
-    K1, K2, K3 = compensator_gains(mats["M_m"], mats["B_m"], mats["K_m"], mats["K_f"],
-                                   mats["F1"], mats["F2"], mats["A"])
-    Mmi = np.linalg.inv(mats["M_m"])
     ns, ny = model.nslow, model.ny
     Kp = np.array(c.K_p)
-    values = {
-        "F1": mats["F1"], "F2": mats["F2"], "A": mats["A"], "K1": K1, "K2": K2, "K3": K3,
-        "F2A": mats["F2"] @ mats["A"], "F2K1": mats["F2"] @ K1,
-        "F1_F2K2": mats["F1"] + mats["F2"] @ K2, "F2K3": mats["F2"] @ K3,
-        "Mm_inv_Bm": Mmi @ mats["B_m"], "Mm_inv_Km": Mmi @ mats["K_m"],
-        "Mm_inv_Kf": Mmi @ mats["K_f"],
+    # the impedance and compensator matrices (frozen tuples: their own key; a sweep over the
+    # sliding gains computes them once)
+    key = tuple(getattr(c, k) for k in _IMPEDANCE_FIELDS)
+    values = dict(_memo(_CONTROLLERS, key, lambda: _impedance_terms(*key)))
+    values.update({
         "k_s": np.array(c.k_s), "beta": np.array(c.beta), "phi": np.array(c.phi),
         "k_m": c.k_m, "K_N": c.K_N,
         "Kp_eta": Kp if c.fast == "eta" else np.zeros((ns, 2 * ny)),
@@ -179,18 +164,42 @@ def pack_controller(model: Model, c, secondary=()) -> np.ndarray:
         "w_impedance": 1.0 if c.law == "impedance" else 0.0,
         "w_secondary": np.array([1.0 if r in secondary else 0.0 for r in model.task_rows]),
         "u_max": saturation_bounds(model, c),
-    }
+    })
     return _pack(model.layouts["pc"], values)
 
 
+#: the fields of [controller] the impedance and compensator terms of ``pc`` are computed from
+_IMPEDANCE_FIELDS = ("M_m", "B_m", "K_m", "K_f", "F1", "F2", "A")
+
+
+def _impedance_terms(M_m, B_m, K_m, K_f, F1, F2, A) -> dict:
+    """The entries of ``pc`` computed from the impedance (13), the surface (14) and the
+    compensator (15): arrays, never written to (``_pack`` copies them)."""
+    M_m, B_m, K_m, K_f, F1, F2, A = map(np.array, (M_m, B_m, K_m, K_f, F1, F2, A))
+    K1, K2, K3 = compensator_gains(M_m, B_m, K_m, K_f, F1, F2, A)
+    Mmi = np.linalg.inv(M_m)
+    return {"F1": F1, "F2": F2, "A": A, "K1": K1, "K2": K2, "K3": K3,
+            "F2A": F2 @ A, "F2K1": F2 @ K1, "F1_F2K2": F1 + F2 @ K2, "F2K3": F2 @ K3,
+            "Mm_inv_Bm": Mmi @ B_m, "Mm_inv_Km": Mmi @ K_m, "Mm_inv_Kf": Mmi @ K_f}
+
+
+_LAYOUTS: dict = {}  # id(layout) -> (layout, [(name, offset, end, shape)])
+
+
 def _pack(layout: Mapping, values: Mapping) -> np.ndarray:
+    hit = _LAYOUTS.get(id(layout))
+    if hit is None or hit[0] is not layout:
+        hit = _LAYOUTS[id(layout)] = (layout, [
+            (e["name"], e["offset"], e["offset"] + int(np.prod(e["shape"], dtype=int)),
+             tuple(e["shape"])) for e in layout["entries"]])
     out = np.zeros(layout["size"])
-    for e in layout["entries"]:
-        v = np.asarray(values[e["name"]], dtype=float)
-        shape = tuple(e["shape"])
+    for name, start, end, shape in hit[1]:
+        v = values[name]
+        if type(v) is not np.ndarray or v.dtype != np.float64:
+            v = np.asarray(v, dtype=float)
         if v.shape != shape:
-            raise ConfigError(f"{e['name']}: expected shape {shape}, got {v.shape}")
-        out[e["offset"]:e["offset"] + v.size] = v.ravel()  # row-major, as the layout says
+            raise ConfigError(f"{name}: expected shape {shape}, got {v.shape}")
+        out[start:end] = v.ravel()  # row-major, as the layout says
     return out
 
 
@@ -252,21 +261,37 @@ def _check_initial_penetration(surf, n, pe0, offset) -> None:
             "(enabled = false) or allow it (initial_penetration = true)")
 
 
-def prepare(cfg: Config) -> RunInputs:
-    """Translate a validated configuration into the core's inputs."""
-    model = get_model(cfg.model)
+# ---- prepare in stages: each reads some config paths and the outputs of earlier stages ------
+# The table below is the dependency map of the one translation: a sweep (PointPreparer) takes
+# every stage whose paths a point does not change from its base run and recomputes the others.
+# tests/test_sweep_tax.py records what each stage reads and checks it against ``reads``.
+
+
+class _Out(NamedTuple):
+    """What a stage produces: RunOptions fields, meta entries, values later stages use."""
+
+    options: dict
+    meta: dict
+    inner: dict
+
+
+def _stage_params(model: Model, cfg: Config, _outs) -> _Out:
     p = _memo(_PVECTORS, (model.name, "plant", tuple(cfg.plant.items())),
               lambda: model.parameter_vector(cfg.plant)).copy()
     pm_params = dict(cfg.plant)
     pm_params.update(cfg.controller.model)
     pm = _memo(_PVECTORS, (model.name, "controller.model", tuple(pm_params.items())),
                lambda: model.parameter_vector(pm_params, "controller.model")).copy()
-    ny, nq, m = model.ny, model.nq, model.m
+    return _Out({"p": p, "pm": pm}, {}, {"p": p})
+
+
+def _stage_initial(model: Model, cfg: Config, outs) -> _Out:
+    p = outs["params"].inner["p"]
     sim = cfg.sim
     q0 = np.array(sim.q0, dtype=float)
     if sim.start == "equilibrium":
-        if cfg.sim.plant == "rigid":
-            q0[:ny] = 0.0  # rigid plant: y locked to u_r(0) = 0
+        if sim.plant == "rigid":
+            q0[:model.ny] = 0.0  # rigid plant: y locked to u_r(0) = 0
         else:
             q_start = q0
             q0 = _memo(_EQUILIBRIA, (model.name, p.tobytes(), q_start.tobytes()),
@@ -275,70 +300,188 @@ def prepare(cfg: Config) -> RunInputs:
     # plant-side initial positions
     x_task0, pe0 = _memo(_TASK0, (model.name, p.tobytes(), q0.tobytes()),
                          lambda: (model.task(q0, cfg.plant), model.end_effector(q0, cfg.plant)))
+    return _Out({"x0": np.concatenate([q0, qd0])},
+                {"q0": q0.tolist(), "initial_task": x_task0.tolist(),
+                 "initial_ee": pe0.tolist()},
+                {"x_task0": x_task0, "pe0": pe0})
+
+
+def _stage_reference(model: Model, cfg: Config, outs) -> _Out:
+    x_task0 = outs["initial"].inner["x_task0"]
+    m = model.m
     ref_x0, ref_v0, blends = np.zeros(m), np.zeros(m), []
     for i, row in enumerate(cfg.task.reference):
         ref_x0[i], ref_v0[i], b = _reference(row, float(x_task0[i]), f"task.reference.{i}")
         blends += [[i, *bb] for bb in b]
+    return _Out({"ref_x0": ref_x0, "ref_v0": ref_v0,
+                 "blends": np.array(blends, dtype=float).reshape(-1, 5)},
+                {f"reference_velocity.{name}": float(ref_v0[i])
+                 for i, name in enumerate(model.task_rows)}, {})
+
+
+def _stage_surface(model: Model, cfg: Config, outs) -> _Out:
+    pe0 = outs["initial"].inner["pe0"]
     surf = cfg.environment.surface
     n = np.array(surf.normal)
     offset = surf.offset + (float(n @ pe0) if surf.origin == "initial" else 0.0)
     if surf.enabled:
         _check_initial_penetration(surf, n, pe0, offset)
     # a disabled surface exerts nothing: neither its spring nor its damper
-    pe_vals = {"normal": n, "position": offset * n,
-               "K_w": surf.stiffness if surf.enabled else 0.0,
+    K_w = surf.stiffness if surf.enabled else 0.0
+    pe_vals = {"normal": n, "position": offset * n, "K_w": K_w,
                "c_w": surf.damping if surf.enabled else 0.0}
-    pe = _pack(model.layouts["pe"], pe_vals)
-    road = cfg.environment.road
+    return _Out({"pe": _pack(model.layouts["pe"], pe_vals)},
+                {"normal": tuple(float(v) for v in n), "surface_position": offset,
+                 "K_w": K_w, "wall_position": offset, "case": _case_of(n)}, {})
+
+
+def _stage_controller(model: Model, cfg: Config, _outs) -> _Out:
+    c = cfg.controller
+    return _Out({"pc": pack_controller(model, c, cfg.task.secondary)},
+                {"K_m": np.diag(np.array(c.K_m)).tolist(),
+                 "K_f": np.diag(np.array(c.K_f)).tolist()}, {})
+
+
+def _stage_nominal(model: Model, cfg: Config, _outs) -> _Out:
+    c = cfg.controller
+    # the fused nominal variant shares the dynamics of plant and controller (fast path)
+    return _Out({"nominal": (cfg.sim.plant == "flexible" and not c.model
+                             and c.slow_configuration == "measured" and c.fast == "none"
+                             and c.law == "smic" and not cfg.task.secondary)}, {}, {})
+
+
+def _stage_limits(model: Model, cfg: Config, _outs) -> _Out:
+    sim = cfg.sim
     lim_lo, lim_hi = limit_bounds(model, sim)
     # no finite bound: the check is off in the core (the fast path), whatever sim.limits says
     limited = sim.limits != "off" and bool(np.isfinite(lim_lo).any() or np.isfinite(lim_hi).any())
+    return _Out({"limits": _core.LimitMode[sim.limits.upper()] if limited
+                 else _core.LimitMode.OFF,
+                 "limit_lower": lim_lo if limited else np.zeros(0),
+                 "limit_upper": lim_hi if limited else np.zeros(0)}, {}, {})
+
+
+def _stage_run(model: Model, cfg: Config, _outs) -> _Out:
+    sim, road, ny = cfg.sim, cfg.environment.road, model.ny
     nsteps = int(round(sim.t_final / sim.dt))
     hold_every = max(1, int(round(sim.control_period / sim.dt))) if sim.control_period > 0 else 1
-    meta = {
-        "model": model.name,
-        "scenario": cfg.name,
-        "content_hash": model.content_hash,
-        "dt": sim.dt,
-        "t_final": sim.t_final,
-        "q0": q0.tolist(),
-        "normal": tuple(float(v) for v in n),
-        "surface_position": offset,
-        "F_d_vector": list(cfg.task.F_d),
-        "F_d": float(np.max(np.abs(cfg.task.F_d))),
-        "initial_task": x_task0.tolist(),
-        "initial_ee": pe0.tolist(),
-        "K_w": surf.stiffness if surf.enabled else 0.0,
-        "wall_position": offset,
-        "K_m": np.diag(np.array(cfg.controller.K_m)).tolist(),
-        "K_f": np.diag(np.array(cfg.controller.K_f)).tolist(),
-        "case": _case_of(n),
-    }
-    for i, name in enumerate(model.task_rows):
-        meta[f"reference_velocity.{name}"] = float(ref_v0[i])
-    options = _core.RunOptions(
-        p=p, pm=pm, pc=_packed_controller(model, cfg.controller, cfg.task.secondary), pe=pe,
-        ref_x0=ref_x0, ref_v0=ref_v0,
-        blends=np.array(blends, dtype=float).reshape(-1, 5), F_d=np.array(cfg.task.F_d),
+    return _Out({
+        "F_d": np.array(cfg.task.F_d),
         # config values are the enum names in lower case ("rk4", "rigid", "sine")
-        road_kind=_core.RoadKind[road.kind.upper()], road_amp=np.full(ny, road.amplitude),
-        road_t0=road.t0, road_freq=road.frequency, x0=np.concatenate([q0, qd0]), dt=sim.dt,
-        nsteps=nsteps, record_every=sim.record_every,
-        integrator=_core.Integrator[sim.integrator.upper()],
-        plant=_core.PlantVariant[sim.plant.upper()],
-        control=_core.ControlMode.ZOH if sim.control_period > 0 else _core.ControlMode.CONTINUOUS,
-        hold_every=hold_every, u_fixed=np.zeros(model.nslow), state_bound=sim.state_bound,
-        # the fused nominal variant shares the dynamics of plant and controller (fast path)
-        nominal=(sim.plant == "flexible" and not cfg.controller.model
-                 and cfg.controller.slow_configuration == "measured"
-                 and cfg.controller.fast == "none" and cfg.controller.law == "smic"
-                 and not cfg.task.secondary),
-        min_dls_ratio=sim.min_dls_ratio,
-        limits=_core.LimitMode[sim.limits.upper()] if limited else _core.LimitMode.OFF,
-        limit_lower=lim_lo if limited else np.zeros(0),
-        limit_upper=lim_hi if limited else np.zeros(0),
-    )
-    return RunInputs(options, meta)
+        "road_kind": _core.RoadKind[road.kind.upper()], "road_amp": np.full(ny, road.amplitude),
+        "road_t0": road.t0, "road_freq": road.frequency, "dt": sim.dt, "nsteps": nsteps,
+        "record_every": sim.record_every, "integrator": _core.Integrator[sim.integrator.upper()],
+        "plant": _core.PlantVariant[sim.plant.upper()],
+        "control": _core.ControlMode.ZOH if sim.control_period > 0
+        else _core.ControlMode.CONTINUOUS,
+        "hold_every": hold_every, "u_fixed": np.zeros(model.nslow),
+        "state_bound": sim.state_bound, "min_dls_ratio": sim.min_dls_ratio,
+    }, {
+        "model": model.name, "scenario": cfg.name, "content_hash": model.content_hash,
+        "dt": sim.dt, "t_final": sim.t_final, "F_d_vector": list(cfg.task.F_d),
+        "F_d": float(np.max(np.abs(cfg.task.F_d))),
+    }, {})
+
+
+class _Stage(NamedTuple):
+    name: str
+    reads: tuple   # the config paths it reads (a path covers everything below it)
+    uses: tuple    # the stages whose outputs it takes
+    fn: Any
+
+
+#: the stages of :func:`prepare`, in order (a stage uses only stages above it)
+STAGES = (
+    _Stage("params", ("plant", "controller.model"), (), _stage_params),
+    _Stage("initial", ("plant", "sim.q0", "sim.qd0", "sim.start", "sim.plant"), ("params",),
+           _stage_initial),
+    _Stage("reference", ("task.reference",), ("initial",), _stage_reference),
+    _Stage("surface", ("environment.surface",), ("initial",), _stage_surface),
+    _Stage("controller", ("controller", "task.secondary"), (), _stage_controller),
+    _Stage("nominal", ("sim.plant", "controller", "task.secondary"), (), _stage_nominal),
+    _Stage("limits", ("sim.limits", "sim.position_limits", "sim.velocity_limits"), (),
+           _stage_limits),
+    _Stage("run", ("sim", "environment.road", "task.F_d", "name"), (), _stage_run),
+)
+
+
+def stages_to_redo(changed) -> frozenset:
+    """The names of the stages that read one of the dotted paths ``changed`` or use such a
+    stage: what a config that differs from another only at ``changed`` must recompute."""
+    redo: set = set()
+    for st in STAGES:
+        if any(u in redo for u in st.uses) or any(touches(p, st.reads) for p in changed):
+            redo.add(st.name)
+    return frozenset(redo)
+
+
+def _translate(model: Model, cfg: Config, reuse: dict | None = None,
+               redo: frozenset = frozenset()) -> dict:
+    """Every stage's output for ``cfg``; with ``reuse`` (the outputs of a config that differs
+    from ``cfg`` only at paths whose :func:`stages_to_redo` is ``redo``) only the stages in
+    ``redo`` are computed, the others are taken from ``reuse``."""
+    outs: dict = {}
+    for st in STAGES:
+        outs[st.name] = (st.fn(model, cfg, outs) if reuse is None or st.name in redo
+                         else reuse[st.name])
+    return outs
+
+
+def _run_inputs(outs: dict) -> RunInputs:
+    options: dict = {}
+    meta: dict = {}
+    for st in STAGES:
+        options.update(outs[st.name].options)
+        meta.update(outs[st.name].meta)
+    return RunInputs(_core.RunOptions(**options), meta)
+
+
+def prepare(cfg: Config) -> RunInputs:
+    """Translate a validated configuration into the core's inputs."""
+    model = get_model(cfg.model)
+    return _run_inputs(_translate(model, cfg))
+
+
+class PointPreparer:
+    """:func:`prepare` for many configs that differ from one base config only at some paths.
+
+    The stages of :data:`STAGES` that read none of the ``changed`` paths are computed once,
+    for the base; per config only the others (e.g. for a swept gain: the packed controller; for
+    a swept plant parameter: the parameter vectors, the static equilibrium and everything that
+    depends on the initial pose).  ``PointPreparer(base, changed)(cfg)`` gives the very inputs
+    of ``prepare(cfg)`` (bit for bit, tests/test_sweep_tax.py) when ``cfg`` equals ``base``
+    outside ``changed`` (``base.replace(point)`` with the point's paths in ``changed``).
+
+    Parameters
+    ----------
+    base : Config
+    changed : sequence of str
+        Dotted paths (``"controller.k_s"``, ``"plant.k"``, ``"sim"``, ...).
+    meta : bool
+        Also build each run's ``meta`` (False: an empty dict; the batch runner needs it only
+        for trajectories).
+    """
+
+    def __init__(self, base: Config, changed, meta: bool = True):
+        self.model = get_model(base.model)
+        self.changed = tuple(changed)
+        self.redo = stages_to_redo(self.changed)
+        self._base = _translate(self.model, base)
+        self._options = _run_inputs(self._base).options
+        self._meta = meta
+
+    def __call__(self, cfg: Config) -> RunInputs:
+        outs = _translate(self.model, cfg, self._base, self.redo)
+        options = self._options.copy()
+        for name in self.redo:
+            for field, value in outs[name].options.items():
+                setattr(options, field, value)
+        meta: dict = {}
+        if self._meta:  # each run its own lists (the base's are shared)
+            for st in STAGES:
+                meta.update({k: (list(v) if isinstance(v, list) else v)
+                             for k, v in outs[st.name].meta.items()})
+        return RunInputs(options, meta)
 
 
 @dataclass

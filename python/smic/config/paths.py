@@ -45,3 +45,10 @@ def _set_path(d: dict, path: str, value) -> None:
         cur[last] = value  # unknown keys are reported by from_dict with a suggestion
     else:
         raise ConfigError(f"{path}: {'.'.join(parts[:-1])} = {cur!r} is a value, not a table")
+
+
+def touches(path: str, reads) -> bool:
+    """Can a change at dotted ``path`` change something one of the dotted paths ``reads``
+    covers?  (``"plant.k"`` touches ``"plant"``; ``"controller"`` touches
+    ``"controller.model"``; ``"sim.dt"`` does not touch ``"sim.q0"``.)"""
+    return any(path == r or path.startswith(r + ".") or r.startswith(path + ".") for r in reads)

@@ -654,27 +654,14 @@ class Config:
         if not isinstance(d.get("name", ""), str):
             raise ConfigError(f"config.name = {d['name']!r}: expected a string")
         model = get_model(d["model"])
-        plant = d.get("plant", {})
-        _check_keys("plant", plant, list(model.parameters))
-        plant = {k: model.check_parameter(k, v) for k, v in plant.items()}
-        full = dict(model.parameters)
-        full.update(plant)
         cfg = Config(
             model=model.name,
-            plant=MappingProxyType(full),
-            controller=ControllerConfig.from_dict("controller", d.get("controller", {}), model),
-            task=TaskConfig.from_dict("task", d.get("task", {}), model.m, model.task_rows),
-            environment=EnvironmentConfig.from_dict("environment", d.get("environment", {}),
-                                                    len(model.ee_axes), model.contact_surfaces),
-            sim=SimConfig.from_dict("sim", d.get("sim", {}), model),
+            **{s: build_section(s, d.get(s, {}), model) for s in SECTIONS},
             name=d.get("name", ""),
-            analysis=AnalysisConfig.from_dict("analysis", d.get("analysis", {}), model.flexible),
             criteria=criteria_from_list("criteria", d.get("criteria", ())),
             figures=_figure_set(d.get("figures", "")),
         )
-        check_inertia(model, cfg.sim.q0, full, "plant")
-        if cfg.controller.model:
-            check_inertia(model, cfg.sim.q0, {**full, **cfg.controller.model}, "controller.model")
+        cross_checks(model, cfg)
         return cfg
 
     def to_dict(self) -> dict:
@@ -738,6 +725,65 @@ class Config:
             else:
                 raise ConfigError(f"{path}: no such field")
         return cur
+
+
+def _plant(d, model) -> Mapping:
+    _check_keys("plant", d, list(model.parameters))
+    full = dict(model.parameters)
+    full.update({k: model.check_parameter(k, v) for k, v in d.items()})
+    return MappingProxyType(full)
+
+
+#: how :meth:`Config.from_dict` validates each section from its table (a section's checks read
+#: only that table and the model)
+_SECTION_BUILDERS = {
+    "plant": _plant,
+    "controller": lambda d, model: ControllerConfig.from_dict("controller", d, model),
+    "task": lambda d, model: TaskConfig.from_dict("task", d, model.m, model.task_rows),
+    "environment": lambda d, model: EnvironmentConfig.from_dict(
+        "environment", d, len(model.ee_axes), model.contact_surfaces),
+    "sim": lambda d, model: SimConfig.from_dict("sim", d, model),
+    "analysis": lambda d, model: AnalysisConfig.from_dict("analysis", d, model.flexible),
+}
+
+
+def build_section(section: str, d, model):
+    """Section ``section`` of a config validated from its table ``d`` (as in from_dict)."""
+    return _SECTION_BUILDERS[section](d, model)
+
+
+#: the paths the checks across sections (:func:`cross_checks`) read
+CROSS_CHECKED = ("plant", "sim.q0", "controller.model")
+
+
+def cross_checks(model, cfg) -> None:
+    """The checks of :meth:`Config.from_dict` that read more than one section (they read the
+    paths :data:`CROSS_CHECKED`): the inertia matrix at ``sim.q0`` is positive definite with
+    the plant's parameters and with the controller's model."""
+    check_inertia(model, cfg.sim.q0, cfg.plant, "plant")
+    if cfg.controller.model:
+        check_inertia(model, cfg.sim.q0, {**cfg.plant, **cfg.controller.model},
+                      "controller.model")
+
+
+#: The dependency map of the checks: the fields each validated by its own checker call
+#: alone (no other check of its section or across sections reads it).  A sweep validates a new
+#: value of one of them by repeating that checker (:func:`smic.config.values.check`, the call
+#: recorded while validating the base) instead of the whole config; any other swept path
+#: rebuilds its section and re-runs :func:`cross_checks` if it is below :data:`CROSS_CHECKED`.
+#: A field that gains a check reading another field must leave this list;
+#: tests/test_sweep_tax.py holds each against :meth:`Config.replace` on good and bad values.
+INDEPENDENT_FIELDS = (
+    *(f"controller.{k}" for k in ("law", "contact_force_compensation", "slow_configuration",
+                                  "M_m", "B_m", "K_m", "K_f", "F1", "F2", "A", "k_s", "beta",
+                                  "phi", "k_m", "K_N")),
+    "task.F_d",
+    *(f"environment.surface.{k}" for k in ("offset", "origin", "stiffness", "damping",
+                                           "initial_penetration")),
+    *(f"environment.road.{k}" for k in ("kind", "amplitude", "t0", "frequency")),
+    *(f"sim.{k}" for k in ("integrator", "plant", "start", "limits")),
+    *(f"analysis.{k}" for k in ("tail", "force_band", "contact_grace")),
+)
 
 
 def _figure_set(name) -> str:

@@ -25,7 +25,8 @@ def recording():
 
     ``value`` is what the checker received (a section's default when the key is absent);
     ``rule`` is a dict: ``kind`` ("number", "integer", "choice", "bool", "vector", "matrix")
-    and the checker's ``minimum``, ``strict``, ``maximum``, ``unit``, ``options``, ``matrix``.
+    and the checker's ``minimum``, ``strict``, ``maximum``, ``unit``, ``options``, ``matrix``,
+    ``n``, ``cols``: every argument of the call, so :func:`check` can repeat it.
     """
     rows: list = []
     token = _RECORD.set(rows)
@@ -118,7 +119,7 @@ def _array(path, v):
 
 def _vector(path, v, n, minimum=None, strict=False):
     """Scalar (repeated) or length-n list -> tuple of n floats."""
-    _note(path, v, "vector", minimum=minimum, strict=strict)
+    _note(path, v, "vector", n=n, minimum=minimum, strict=strict)
     a = _array(path, v)
     if a.ndim == 0:
         a = np.full(n, float(a))
@@ -138,7 +139,7 @@ def _matrix(path, v, n, kind=None, cols=None):
     kind: None, "spd" (symmetric positive definite), "psd" (symmetric positive semidefinite),
     "invertible".
     """
-    _note(path, v, "matrix", matrix=kind)
+    _note(path, v, "matrix", n=n, matrix=kind, cols=cols)
     cols = n if cols is None else cols
     a = _array(path, v)
     if a.ndim == 0 and cols == n:
@@ -182,3 +183,22 @@ def _check_keys(path, d, allowed):
         if k not in allowed:
             raise ConfigError(f"{path}.{k}: unknown key{_suggest(k, allowed)}; "
                               f"allowed: {', '.join(allowed)}")
+
+
+def check(path, v, rule):
+    """Validate ``v`` at ``path`` by the checker call recorded as ``rule`` (:func:`recording`):
+    the same checker with the same arguments, so the same value and the same error."""
+    kind = rule["kind"]
+    if kind == "number":
+        return _number(path, v, rule["minimum"], rule["strict"], rule["maximum"], rule["unit"])
+    if kind == "integer":
+        return _integer(path, v, rule["minimum"], rule["maximum"])
+    if kind == "choice":
+        return _choice(path, v, rule["options"])
+    if kind == "bool":
+        return _bool(path, v)
+    if kind == "vector":
+        return _vector(path, v, rule["n"], rule["minimum"], rule["strict"])
+    if kind == "matrix":
+        return _matrix(path, v, rule["n"], rule["matrix"], rule["cols"])
+    raise ValueError(f"{path}: no checker of kind {kind!r}")  # pragma: no cover - internal

@@ -9,9 +9,10 @@ import numpy as np
 from .. import _core
 from ..analysis import MetricParams, metric_channel_indices, metric_names
 from ..config import Config
+from ..config.points import PointBuilder
 from ..exceptions import ConfigError
 from ..models import get_model
-from ..simulate import prepare
+from ..simulate import PointPreparer, prepare
 from .designs import _Design
 
 
@@ -22,36 +23,6 @@ _PREPARE_ERROR = -2  # status code of a point whose inputs could not be computed
 _STATUS[_CONFIG_ERROR] = "config error"
 _STATUS[_PREPARE_ERROR] = "prepare error"
 _MAX_CHUNK = 1024
-
-
-# ----------------------------------------------------------------------------------------------
-# configs of the points: exactly Config.replace, without re-serialising the base every time
-
-
-class _Builder:
-    """``base.replace(point)`` for many points.
-
-    ``Config.replace`` is ``to_dict`` + ``_set_path`` + ``Config.from_dict`` (all validation,
-    cross-section checks included); here the base's dict is serialised once and each point
-    starts from a fresh unpickled copy of it (several times cheaper than ``to_dict``).
-    """
-
-    def __init__(self, base: Config):
-        import pickle
-
-        self.base = base
-        self._blob = pickle.dumps(base.to_dict(), protocol=pickle.HIGHEST_PROTOCOL)
-        self._loads = pickle.loads
-
-    def build(self, point) -> Config:
-        from ..config.paths import _set_path
-
-        if not point:
-            return self.base
-        d = self._loads(self._blob)
-        for path, value in point.items():
-            _set_path(d, path, value)
-        return Config.from_dict(d)
 
 
 def _check_paths(base: Config, design: _Design) -> None:
@@ -188,10 +159,15 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
     core_model = _core.get_model(base.model)
     lanes = _resolve_lanes(lanes, core_model)
     channels = metric_channel_indices(model)
-    builder = _Builder(base)
+    # per point: validate what it changes, recompute the prepare stages that read it
+    builder = PointBuilder(base)
     n = len(indices)
     raw = _Raw(n, len(metric_names(model)), traj_every > 0)
     keep_cfg = traj_every > 0
+    try:
+        point_inputs = PointPreparer(builder.start, design.columns, meta=keep_cfg)
+    except Exception:  # noqa: BLE001 - the base itself does not prepare: every point alone
+        point_inputs = prepare
     running = None  # (job, entries)
     done_before = [0]
 
@@ -217,7 +193,7 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
             for pos in range(start, stop):
                 try:
                     cfg = builder.build(design.point(indices[pos]))
-                    run = prepare(cfg)
+                    run = point_inputs(cfg)
                 except ConfigError as exc:
                     raw.status[pos] = _CONFIG_ERROR
                     raw.message[pos] = str(exc)
