@@ -456,7 +456,7 @@ class PointPreparer:
     ----------
     base : Config
     changed : sequence of str
-        Dotted paths (``"controller.k_s"``, ``"plant.k"``, ``"sim"``, ...).
+        Dotted paths (``"controller.k_s"``, ``"plant.<parameter>"``, ``"sim"``, ...).
     meta : bool
         Also build each run's ``meta`` (False: an empty dict; the batch runner needs it only
         for trajectories).

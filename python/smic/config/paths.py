@@ -49,6 +49,6 @@ def _set_path(d: dict, path: str, value) -> None:
 
 def touches(path: str, reads) -> bool:
     """Can a change at dotted ``path`` change something one of the dotted paths ``reads``
-    covers?  (``"plant.k"`` touches ``"plant"``; ``"controller"`` touches
+    covers?  (``"plant.<parameter>"`` touches ``"plant"``; ``"controller"`` touches
     ``"controller.model"``; ``"sim.dt"`` does not touch ``"sim.q0"``.)"""
     return any(path == r or path.startswith(r + ".") or r.startswith(path + ".") for r in reads)

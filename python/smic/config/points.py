@@ -58,7 +58,7 @@ class PointBuilder:
 
     Examples
     --------
-    >>> b = PointBuilder(smic.scenario("model1-wall"))                 # doctest: +SKIP
+    >>> b = PointBuilder(cfg)                                            # doctest: +SKIP
     >>> b.build({"controller.k_s": 2.0}) == cfg.replace({"controller.k_s": 2.0})  # True
     """
 
