@@ -178,5 +178,13 @@ def test_report_from_a_quick_python_run(tmp_path):
     assert "| NumPy hand loop, RK4" in md and "## Targets of issue 6" in md
     assert out["peers"]["numpy"]["check"]["ok"]
     assert {t["target"].split()[0] for t in out["targets"]} >= {"model-1", "Python"}
+    # the sweep's Python share (issue 14): a row, a section, numbers that add up
+    tax = out["sweep_tax"]
+    assert "## Python work of a sweep per run" in md
+    assert any(t["target"].startswith("per-run Python share of a sweep") for t in out["targets"])
+    assert tax["compute_per_run_us"] > 0 and math.isfinite(tax["python_per_run_us"])
+    assert all(v > 0 for v in tax["breakdown_us"].values())
+    assert tax["share_pct"] == pytest.approx(100 * tax["python_per_run_us"]
+                                             / tax["compute_per_run_us"])
     suite.dump_json(out, tmp_path / "r.json")
     assert json.loads((tmp_path / "r.json").read_text())["peers"]["numpy"]["timing"]["cpu_median"] > 0

@@ -137,7 +137,8 @@ def test_a_map_without_the_plant_in_the_initial_state_gives_wrong_inputs(base, m
 
 def test_only_the_stages_that_read_a_path_are_redone():
     redo = sim_mod.stages_to_redo
-    assert redo(["controller.k_s"]) == {"controller", "nominal"}
+    assert redo(["controller.k_s"]) == {"controller"}
+    assert redo(["controller.fast"]) == {"controller", "nominal"}
     assert redo(["sim.dt"]) == {"run"}
     assert {"params", "initial", "reference", "surface"} <= redo(["plant.k"])
     assert redo(["environment.surface.offset"]) == {"surface"}

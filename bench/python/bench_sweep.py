@@ -15,12 +15,13 @@ What is timed
 -------------
 loop        ``smic.simulate(cfg.replace(point))`` for every point (records every
             ``sim.record_every`` steps and builds a SimResult, as a user's loop would)
-sweep T     ``smic.sweep(cfg, grid=..., threads=T)``: config + prepare per run in Python
+sweep T     ``smic.sweep(cfg, grid=..., threads=T)``: validation + inputs per run in Python
             (pipelined with the C++ batch), metrics online in C++
 runner T    the C++ batch alone (``_core.BatchJob`` on pre-built inputs, T threads): the
             compute a run costs in a batch
-overhead    per run: Config.replace + prepare (the one config translation, mandated so that a
-            sweep run equals a single run bit for bit) and the batch binding (add + collect)
+overhead    per run: the point's validation (PointBuilder) and run inputs (PointPreparer: the
+            stages of prepare a swept path changes; a sweep run equals a single run bit for
+            bit) and the batch binding (metric constants + add), timed alone in thread CPU
 """
 
 from __future__ import annotations
@@ -36,10 +37,7 @@ import time
 import numpy as np
 
 import smic
-from smic import _core
-from smic.simulate import prepare
-from smic.analysis import MetricParams, metric_channel_indices
-from smic.config.points import PointBuilder
+from smic_bench.sweep_tax import point_breakdown, prepared_runs, runner
 
 
 def _load() -> str:
@@ -63,22 +61,6 @@ def _best(fn, repeat):
         times.append((time.perf_counter() - t, _cpu() - c))
     best = min(times)
     return best[0], float(np.median([w for w, _ in times])), best[1]
-
-
-def _prepared(cfg, points):
-    """(run inputs, metric constants of the batch runner) of every point."""
-    b = PointBuilder(cfg)
-    model = smic.get_model(cfg.model)
-    return [(prepare(c), MetricParams.of(c, model).core()) for c in map(b.build, points)]
-
-
-def _runner(model, runs, threads):
-    job = _core.BatchJob(_core.get_model(model), metric_channel_indices(smic.get_model(model)))
-    for r, metric in runs:
-        job.add(r.options, metric)
-    job.start(threads)
-    job.wait()
-    return job
 
 
 def rss_only(n, t_final, dt, threads) -> int:
@@ -146,13 +128,13 @@ def main(argv=None) -> int:
                 smic.simulate(cfg.replace(p))
 
     smic.sweep(cfg, points=points[:2], threads=1, progress=False)  # warm up (imports, pool)
-    runs = _prepared(cfg, points)
+    runs = prepared_runs(cfg, points)
     variants = {
         "loop": loop,
         "sweep1": lambda: smic.sweep(cfg, points=points, threads=1, progress=False),
         "sweep2": lambda: smic.sweep(cfg, points=points, threads=2, progress=False),
-        "runner1": lambda: _runner("model1", runs, 1),
-        "runner2": lambda: _runner("model1", runs, 2),
+        "runner1": lambda: runner("model1", runs, 1),
+        "runner2": lambda: runner("model1", runs, 2),
     }
     # interleaved repetitions: a load change on the shared machine hits every variant alike
     got = {k: [] for k in variants}
@@ -162,28 +144,16 @@ def main(argv=None) -> int:
     for k in variants:
         w, _, c = min(got[k])
         res[f"{k}_s"], res[f"{k}_cpu_s"] = w, c
-    # the Python work per run, timed alone
-    b = PointBuilder(cfg)
-    tb = _best(lambda: [b.build(p) for p in points], a.repeat)[0]
-    cfgs = [b.build(p) for p in points]
-    tp = _best(lambda: [prepare(c) for c in cfgs], a.repeat)[0]
-    chans = metric_channel_indices(smic.get_model("model1"))
-
-    def add_only():
-        job = _core.BatchJob(_core.get_model("model1"), chans)
-        for r, metric in runs:
-            job.add(r.options, metric)
-        return job
-
-    ta = _best(add_only, a.repeat)[0]
+    # the Python work per point, timed alone (thread CPU): smic_bench.sweep_tax
+    bd = point_breakdown(cfg, points, a.repeat)
     res["load_after"] = _load()
     n = a.runs
     compute = res["runner1_s"] / n
     res.update({
         "compute_per_run_ms": compute * 1e3,
         "ns_per_step": compute / nsteps * 1e9,
-        "config_per_run_us": tb / n * 1e6, "prepare_per_run_us": tp / n * 1e6,
-        "add_per_run_us": ta / n * 1e6,
+        "config_per_run_us": bd["validate"], "prepare_per_run_us": bd["inputs"],
+        "add_per_run_us": bd["add"],
         "speedup_sweep1_vs_loop": res["loop_s"] / res["sweep1_s"],
         "speedup_sweep2_vs_loop": res["loop_s"] / res["sweep2_s"],
         "scaling_runner_1_to_2": res["runner1_s"] / res["runner2_s"],
@@ -209,10 +179,11 @@ def main(argv=None) -> int:
           f"(CPU / wall); CPU per run 1 thread / 2 threads = "
           f"{res['runner_cpu_efficiency_2']:.2f}")
     pc = 100.0 / (compute * 1e6)
-    print(f"Python work per run: Config.replace {res['config_per_run_us']:.0f} us "
-          f"({res['config_per_run_us'] * pc:.1f} %), prepare {res['prepare_per_run_us']:.0f} us "
-          f"({res['prepare_per_run_us'] * pc:.1f} %), batch add {res['add_per_run_us']:.0f} us "
-          f"({res['add_per_run_us'] * pc:.2f} %) of the run's compute")
+    print(f"Python work per run: validation {res['config_per_run_us']:.0f} us "
+          f"({res['config_per_run_us'] * pc:.1f} %), inputs {res['prepare_per_run_us']:.0f} us "
+          f"({res['prepare_per_run_us'] * pc:.1f} %), metric constants + batch add "
+          f"{res['add_per_run_us']:.0f} us ({res['add_per_run_us'] * pc:.2f} %) of the run's "
+          "compute (thread CPU; the share of a whole sweep: smic_bench.sweep_tax)")
     print(f"sweep (1 thread) minus runner (1 thread): {res['sweep1_overhead_per_run_us']:.0f} us "
           f"per run ({res['sweep1_overhead_per_run_us'] * pc:.1f} %)")
     print(f"load average after: {res['load_after']}")

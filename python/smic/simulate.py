@@ -16,7 +16,7 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 
 from . import _core
-from .config import Config
+from .config import Config, ControllerConfig
 from .config.paths import touches
 from .control import compensator_gains
 from .exceptions import ConfigError, LimitWarning, SimulationError
@@ -31,7 +31,7 @@ _MEMO_SIZE = 256
 _PVECTORS: dict = {}     # (model, field, parameter items) -> validated parameter vector
 _EQUILIBRIA: dict = {}   # (model, p bytes, q0 bytes) -> q0 at static equilibrium
 _TASK0: dict = {}        # (model, p bytes, q0 bytes) -> (x_t(q0), p_e(q0))
-_CONTROLLERS: dict = {}  # impedance/compensator fields -> their entries of pc
+_CONTROLLERS: dict = {}  # (model, controller fields but the sliding gains) -> pc part
 
 
 def _memo(cache: dict, key, compute):
@@ -146,15 +146,38 @@ def pack_controller(model: Model, c, secondary=()) -> np.ndarray:
         raise ConfigError("controller.gains = 'auto': the gains are not designed yet; run "
                           "cfg, report = smic.design(cfg) first (smic run and smic.sweep do "
                           "it), or give the gains and remove controller.gains")
+    layout = model.layouts["pc"]
+    # every entry but the sliding gains' is memoised on the fields it is computed from (a
+    # sweep over the sliding gains computes them once); a mapping (saturation table) is no key
+    key = (model.name, model.content_hash, tuple(getattr(c, k) for k in _SHARED_FIELDS),
+           tuple(secondary))
+    names, packed = _memo(_CONTROLLERS, key, lambda: _shared_terms(model, c, secondary))
+    values = {"k_s": np.array(c.k_s), "beta": np.array(c.beta), "phi": np.array(c.phi),
+              "k_m": c.k_m, "K_N": c.K_N}
+    return _pack(layout, values, base=packed, skip=names)
+
+
+#: the fields of [controller] packed per call: the sliding gains of (19)-(20) and (24), [D-3]
+_SLIDING_FIELDS = ("k_s", "beta", "phi", "k_m", "K_N")
+#: the fields every other entry of ``pc`` is computed from (``model`` is the plant side's)
+_SHARED_FIELDS = tuple(f.name for f in dataclasses.fields(ControllerConfig)
+                       if f.name not in _SLIDING_FIELDS + ("model",))
+
+
+def _shared_terms(model: Model, c, secondary) -> tuple[frozenset, np.ndarray]:
+    """The entries of ``pc`` that are not sliding gains: the impedance (13), the surface (14)
+    and the compensator (15), the fast law, the variant weights, the saturation; their names
+    and ``pc`` with only them written (never handed out: ``_pack`` copies it)."""
+    M_m, B_m, K_m, K_f, F1, F2, A = (np.array(getattr(c, k))
+                                     for k in ("M_m", "B_m", "K_m", "K_f", "F1", "F2", "A"))
+    K1, K2, K3 = compensator_gains(M_m, B_m, K_m, K_f, F1, F2, A)
+    Mmi = np.linalg.inv(M_m)
     ns, ny = model.nslow, model.ny
     Kp = np.array(c.K_p)
-    # the impedance and compensator matrices (frozen tuples: their own key; a sweep over the
-    # sliding gains computes them once)
-    key = tuple(getattr(c, k) for k in _IMPEDANCE_FIELDS)
-    values = dict(_memo(_CONTROLLERS, key, lambda: _impedance_terms(*key)))
-    values.update({
-        "k_s": np.array(c.k_s), "beta": np.array(c.beta), "phi": np.array(c.phi),
-        "k_m": c.k_m, "K_N": c.K_N,
+    terms = {
+        "F1": F1, "F2": F2, "A": A, "K1": K1, "K2": K2, "K3": K3,
+        "F2A": F2 @ A, "F2K1": F2 @ K1, "F1_F2K2": F1 + F2 @ K2, "F2K3": F2 @ K3,
+        "Mm_inv_Bm": Mmi @ B_m, "Mm_inv_Km": Mmi @ K_m, "Mm_inv_Kf": Mmi @ K_f,
         "Kp_eta": Kp if c.fast == "eta" else np.zeros((ns, 2 * ny)),
         "Kp_ydot": Kp if c.fast == "ydot" else np.zeros((ns, ns)),
         "w_comp": 1.0 if c.contact_force_compensation else 0.0,
@@ -164,36 +187,32 @@ def pack_controller(model: Model, c, secondary=()) -> np.ndarray:
         "w_impedance": 1.0 if c.law == "impedance" else 0.0,
         "w_secondary": np.array([1.0 if r in secondary else 0.0 for r in model.task_rows]),
         "u_max": saturation_bounds(model, c),
-    })
-    return _pack(model.layouts["pc"], values)
+    }
+    layout = model.layouts["pc"]
+    names = frozenset(terms)
+    return names, _pack(layout, terms, skip=frozenset(_layout_entries(layout)) - names)
 
 
-#: the fields of [controller] the impedance and compensator terms of ``pc`` are computed from
-_IMPEDANCE_FIELDS = ("M_m", "B_m", "K_m", "K_f", "F1", "F2", "A")
+_LAYOUTS: dict = {}  # id(layout) -> (layout, {name: (start, end, shape)})
 
 
-def _impedance_terms(M_m, B_m, K_m, K_f, F1, F2, A) -> dict:
-    """The entries of ``pc`` computed from the impedance (13), the surface (14) and the
-    compensator (15): arrays, never written to (``_pack`` copies them)."""
-    M_m, B_m, K_m, K_f, F1, F2, A = map(np.array, (M_m, B_m, K_m, K_f, F1, F2, A))
-    K1, K2, K3 = compensator_gains(M_m, B_m, K_m, K_f, F1, F2, A)
-    Mmi = np.linalg.inv(M_m)
-    return {"F1": F1, "F2": F2, "A": A, "K1": K1, "K2": K2, "K3": K3,
-            "F2A": F2 @ A, "F2K1": F2 @ K1, "F1_F2K2": F1 + F2 @ K2, "F2K3": F2 @ K3,
-            "Mm_inv_Bm": Mmi @ B_m, "Mm_inv_Km": Mmi @ K_m, "Mm_inv_Kf": Mmi @ K_f}
-
-
-_LAYOUTS: dict = {}  # id(layout) -> (layout, [(name, offset, end, shape)])
-
-
-def _pack(layout: Mapping, values: Mapping) -> np.ndarray:
+def _layout_entries(layout: Mapping) -> dict:
+    """``{name: (start, end, shape)}`` of a layout's entries (cached per layout object)."""
     hit = _LAYOUTS.get(id(layout))
     if hit is None or hit[0] is not layout:
-        hit = _LAYOUTS[id(layout)] = (layout, [
-            (e["name"], e["offset"], e["offset"] + int(np.prod(e["shape"], dtype=int)),
-             tuple(e["shape"])) for e in layout["entries"]])
-    out = np.zeros(layout["size"])
-    for name, start, end, shape in hit[1]:
+        hit = _LAYOUTS[id(layout)] = (layout, {
+            e["name"]: (e["offset"], e["offset"] + int(np.prod(e["shape"], dtype=int)),
+                        tuple(e["shape"])) for e in layout["entries"]})
+    return hit[1]
+
+
+def _pack(layout: Mapping, values: Mapping, base=None, skip=frozenset()) -> np.ndarray:
+    """The vector of ``layout`` with every entry from ``values``; ``skip``: entries already
+    in ``base`` (a packed vector, copied)."""
+    out = np.zeros(layout["size"]) if base is None else base.copy()
+    for name, (start, end, shape) in _layout_entries(layout).items():
+        if name in skip:
+            continue
         v = values[name]
         if type(v) is not np.ndarray or v.dtype != np.float64:
             v = np.asarray(v, dtype=float)
@@ -336,10 +355,13 @@ def _stage_surface(model: Model, cfg: Config, outs) -> _Out:
 
 
 def _stage_controller(model: Model, cfg: Config, _outs) -> _Out:
+    return _Out({"pc": pack_controller(model, cfg.controller, cfg.task.secondary)}, {}, {})
+
+
+def _stage_impedance(model: Model, cfg: Config, _outs) -> _Out:
     c = cfg.controller
-    return _Out({"pc": pack_controller(model, c, cfg.task.secondary)},
-                {"K_m": np.diag(np.array(c.K_m)).tolist(),
-                 "K_f": np.diag(np.array(c.K_f)).tolist()}, {})
+    return _Out({}, {"K_m": np.diag(np.array(c.K_m)).tolist(),
+                     "K_f": np.diag(np.array(c.K_f)).tolist()}, {})
 
 
 def _stage_nominal(model: Model, cfg: Config, _outs) -> _Out:
@@ -398,7 +420,10 @@ STAGES = (
     _Stage("reference", ("task.reference",), ("initial",), _stage_reference),
     _Stage("surface", ("environment.surface",), ("initial",), _stage_surface),
     _Stage("controller", ("controller", "task.secondary"), (), _stage_controller),
-    _Stage("nominal", ("sim.plant", "controller", "task.secondary"), (), _stage_nominal),
+    _Stage("impedance", ("controller.K_m", "controller.K_f"), (), _stage_impedance),
+    _Stage("nominal", ("sim.plant", "controller.model", "controller.slow_configuration",
+                       "controller.fast", "controller.law", "task.secondary"), (),
+           _stage_nominal),
     _Stage("limits", ("sim.limits", "sim.position_limits", "sim.velocity_limits"), (),
            _stage_limits),
     _Stage("run", ("sim", "environment.road", "task.F_d", "name"), (), _stage_run),
@@ -420,10 +445,15 @@ def _translate(model: Model, cfg: Config, reuse: dict | None = None,
     """Every stage's output for ``cfg``; with ``reuse`` (the outputs of a config that differs
     from ``cfg`` only at paths whose :func:`stages_to_redo` is ``redo``) only the stages in
     ``redo`` are computed, the others are taken from ``reuse``."""
-    outs: dict = {}
-    for st in STAGES:
-        outs[st.name] = (st.fn(model, cfg, outs) if reuse is None or st.name in redo
-                         else reuse[st.name])
+    if reuse is None:
+        outs: dict = {}
+        for st in STAGES:
+            outs[st.name] = st.fn(model, cfg, outs)
+        return outs
+    outs = dict(reuse)
+    for st in STAGES:  # in order: a redone stage uses the redone outputs of those above
+        if st.name in redo:
+            outs[st.name] = st.fn(model, cfg, outs)
     return outs
 
 

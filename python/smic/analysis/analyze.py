@@ -47,6 +47,9 @@ class MetricParams:
     deflection_band: tuple
     tol: float = sig.TOL
 
+    #: the config paths :meth:`of` reads (a sweep computes them once unless a point changes one)
+    READS = ("task.F_d", "analysis", "sim.dt", "sim.record_every")
+
     @staticmethod
     def of(cfg, model) -> "MetricParams":
         """The constants of a run of ``cfg`` (a :class:`smic.Config`) on ``model``."""

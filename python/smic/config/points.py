@@ -68,7 +68,7 @@ class PointBuilder:
         self._dict = base.to_dict()
         self._blob = pickle.dumps(self._dict, protocol=pickle.HIGHEST_PROTOCOL)
         self._start = None      # Config.from_dict(base.to_dict()): what replace validates
-        self._rules = None      # path -> recorded checker call of the base's validation
+        self._rules: dict = {}  # path -> recorded checker call of that validation
         self._plans: dict = {}  # path -> how it is validated
         self._values: dict = {}  # (path, frozen value) -> validated value
         self._sections: dict = {}  # (section, frozen items) -> validated section
@@ -78,8 +78,12 @@ class PointBuilder:
     def start(self) -> Config:
         """What every point is validated on: ``Config.from_dict(base.to_dict())`` (equal to
         ``base``; the configs :meth:`build` returns differ from it only at the point's paths)."""
-        if self._start is None:
-            self._start = Config.from_dict(self._dict)
+        if self._start is None:  # recording the checker calls (the fast path repeats them)
+            with recording() as rows:
+                self._start = Config.from_dict(self._dict)
+            self._rules = {}
+            for p, _v, rule in rows:
+                self._rules.setdefault(p, rule)
         return self._start
 
     # -- the reference path: exactly Config.replace -----------------------------------------
@@ -104,8 +108,8 @@ class PointBuilder:
     # -- the fast path ------------------------------------------------------------------------
     def _plan(self, path: str):
         plan = self._plans.get(path)
-        if plan is None:
-            plan = self._plans[path] = self._make_plan(path)
+        if plan is None:  # (how, ..., does it feed the cross-section checks)
+            plan = self._plans[path] = (*self._make_plan(path), touches(path, CROSS_CHECKED))
         return plan
 
     def _make_plan(self, path: str):
@@ -115,12 +119,7 @@ class PointBuilder:
         if parts[0] == "plant" and len(parts) == 2:
             return ("plant", parts[1])
         if path in INDEPENDENT_FIELDS:
-            if self._rules is None:
-                with recording() as rows:
-                    self._start = Config.from_dict(self._dict)
-                self._rules = {}
-                for p, _v, rule in rows:
-                    self._rules.setdefault(p, rule)
+            self.start  # noqa: B018 - records the rules
             if path in self._rules:
                 return ("field", tuple(parts[:-1]), parts[-1], self._rules[path])
         return ("section", parts[0])
@@ -171,7 +170,7 @@ class PointBuilder:
             for i in range(len(holder) - 1, 0, -1):  # and its parents: environment <- surface
                 new = _replaced(_get(cfg, holder[:i]), {holder[i]: new})
             cfg = _replaced(cfg, {holder[0]: new})
-        if any(touches(p, CROSS_CHECKED) for p in point):
+        if any(self._plan(p)[-1] for p in point):  # below CROSS_CHECKED
             q0, cm = cfg.sim.q0, cfg.controller.model
             self._memo(self._cross, _freeze((dict(cfg.plant), q0, dict(cm))),
                        lambda: cross_checks(self.model, cfg))

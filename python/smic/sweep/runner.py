@@ -9,6 +9,7 @@ import numpy as np
 from .. import _core
 from ..analysis import MetricParams, metric_channel_indices, metric_names
 from ..config import Config
+from ..config.paths import touches
 from ..config.points import PointBuilder
 from ..exceptions import ConfigError
 from ..models import get_model
@@ -73,11 +74,16 @@ def _fail_message(model, status, step, t, index, value) -> str:
 
 def _collect(job, entries, raw: _Raw, model, traj_every):
     res = job.results()
-    for j, (i, cfg, meta) in enumerate(entries):
+    if not entries:
+        return
+    pos = np.fromiter((e[0] for e in entries), dtype=np.int64, count=len(entries))
+    raw.status[pos] = res["status"]
+    raw.metrics[pos] = res["metrics"]
+    raw.nstep[pos] = res["nstep"]
+    ok = (res["status"] == _core.Status.OK) & (raw.traj is None)
+    for j in np.flatnonzero(~ok):  # failures, cancellations, trajectories: one by one
+        i, cfg, meta = entries[j]
         st = int(res["status"][j])
-        raw.status[i] = st
-        raw.metrics[i] = res["metrics"][j]
-        raw.nstep[i] = res["nstep"][j]
         if st not in (_core.Status.OK, _core.Status.CANCELLED):
             raw.fail_step[i] = res["fail_step"][j]
             raw.fail_time[i] = res["fail_time"][j]
@@ -168,6 +174,9 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
         point_inputs = PointPreparer(builder.start, design.columns, meta=keep_cfg)
     except Exception:  # noqa: BLE001 - the base itself does not prepare: every point alone
         point_inputs = prepare
+    metric = None  # the metric constants, when no swept path changes them
+    if not any(touches(p, MetricParams.READS) for p in design.columns):
+        metric = MetricParams.of(builder.start, model).core()
     running = None  # (job, entries)
     done_before = [0]
 
@@ -204,7 +213,7 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
                     raw.message[pos] = f"{type(exc).__name__}: {exc}"
                     done_before[0] += 1
                     continue
-                job.add(run.options, MetricParams.of(cfg, model).core())
+                job.add(run.options, metric or MetricParams.of(cfg, model).core())
                 entries.append((pos, cfg if keep_cfg else None, run.meta if keep_cfg else None))
             if running is not None:
                 finish(running)
