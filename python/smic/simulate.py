@@ -16,6 +16,7 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 
 from . import _core
+from ._memo import memo
 from .config import Config, ControllerConfig
 from .config.paths import touches
 from .control import compensator_gains
@@ -36,17 +37,7 @@ _CONTROLLERS: dict = {}  # (model, controller fields but the sliding gains) -> p
 
 def _memo(cache: dict, key, compute):
     """``cache[key]``, computed by ``compute()`` on a miss (bounded: cleared when full)."""
-    try:
-        return cache[key]
-    except KeyError:
-        pass
-    except TypeError:  # unhashable key: no caching
-        return compute()
-    value = compute()
-    if len(cache) >= _MEMO_SIZE:
-        cache.clear()
-    cache[key] = value
-    return value
+    return memo(cache, key, compute, _MEMO_SIZE)
 
 
 class RunInputs:

@@ -23,6 +23,7 @@ import pickle
 from types import MappingProxyType
 from typing import Mapping
 
+from .._memo import memo
 from ..exceptions import ConfigError
 from ..models import get_model
 from .paths import SECTIONS, _set_path, touches
@@ -124,18 +125,8 @@ class PointBuilder:
                 return ("field", tuple(parts[:-1]), parts[-1], self._rules[path])
         return ("section", parts[0])
 
-    def _memo(self, cache, key, compute):
-        try:
-            return cache[key]
-        except KeyError:
-            pass
-        except TypeError:  # no hashable key (e.g. an array): validate every time
-            return compute()
-        value = compute()
-        if len(cache) >= _MEMO_SIZE:
-            cache.clear()
-        cache[key] = value
-        return value
+    def _memo(self, cache, key, compute):  # an unhashable value (an array): no memo
+        return memo(cache, key, compute, _MEMO_SIZE)
 
     def _fast(self, point: Mapping) -> Config:
         plans = {path: self._plan(path) for path in point}
