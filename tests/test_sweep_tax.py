@@ -162,10 +162,12 @@ def _outcome(fn):
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # 1e300 overflows a det: both paths
-@pytest.mark.parametrize("path", INDEPENDENT_FIELDS)
+@pytest.mark.parametrize("path", INDEPENDENT_FIELDS + ("plant.k", "plant.m1", "plant.c",
+                                                      "controller.model.m2",
+                                                      "controller.model.k"))
 def test_the_fast_path_of_each_independent_field_equals_replace(base, path):
     b = PointBuilder(base)
-    for v in BAD + [base.get(path)]:
+    for v in BAD + ([] if path.startswith("controller.model") else [base.get(path)]):
         fast = _outcome(lambda: b._fast({path: v}))   # the fast path alone: no fallback
         ref = _outcome(lambda: base.replace({path: v}))
         if isinstance(ref, tuple):

@@ -5,7 +5,7 @@ of a sweep changes a few dotted paths, so :class:`PointBuilder` validates, per p
 
 * a field of :data:`~smic.config.sections.INDEPENDENT_FIELDS` by repeating its own checker
   call, recorded while validating the base (:func:`smic.config.values.check`);
-* a plant parameter by :meth:`smic.Model.check_parameter`;
+* a plant parameter (or one of ``controller.model``) by :meth:`smic.Model.check_parameter`;
 * any other path by rebuilding its section from the base's table with the path set
   (:func:`~smic.config.sections.build_section`);
 
@@ -119,6 +119,8 @@ class PointBuilder:
             return ("full",)
         if parts[0] == "plant" and len(parts) == 2:
             return ("plant", parts[1])
+        if parts[:2] == ["controller", "model"] and len(parts) == 3:  # the controller's model
+            return ("controller.model", parts[2])
         if path in INDEPENDENT_FIELDS:
             self.start  # noqa: B018 - records the rules
             if path in self._rules:
@@ -137,12 +139,17 @@ class PointBuilder:
         sections: dict = {}
         fields: dict = {}  # holder (attribute path) -> {field: value}
         plant: dict = {}
+        cmodel: dict = {}
         for path, value in point.items():
             plan = plans[path]
             if plan[0] == "plant" and "plant" not in rebuild:
                 plant[plan[1]] = self._memo(
                     self._values, (path, _freeze(value)),
                     lambda: self.model.check_parameter(plan[1], value))
+            elif plan[0] == "controller.model" and "controller" not in rebuild:
+                cmodel[plan[1]] = self._memo(
+                    self._values, (path, _freeze(value)),
+                    lambda: self.model.check_parameter(plan[1], value, "controller.model"))
             elif plan[0] == "field" and plan[1][0] not in rebuild:
                 fields.setdefault(plan[1], {})[plan[2]] = self._memo(
                     self._values, (path, _freeze(value)),
@@ -154,6 +161,9 @@ class PointBuilder:
                 lambda: self._section(section, items))
         if plant:
             sections["plant"] = MappingProxyType({**cfg.plant, **plant})
+        if cmodel:
+            fields.setdefault(("controller",), {})["model"] = MappingProxyType(
+                {**cfg.controller.model, **cmodel})
         if sections:
             cfg = _replaced(cfg, sections)
         for holder, values in fields.items():
