@@ -20,9 +20,12 @@ from .description import ModelDescription
 from .mechanics import ldl_solve
 from .schema import Layout
 from .terms import GenFunction, ModelTerms, cse_function
+from .variants import SPECIALISATIONS, holds_function, specialised_function
 
 #: the inputs of every closed-loop function, in order (the C++ step passes them so)
 INPUT_NAMES = ["x", "ref", "road", "p", "pm", "pc", "pe", "hold"]
+#: the general stage functions (rigid, nominal), in the core's variant order (model.hpp f_rhs)
+STAGE_NAMES = ("cl_rhs", "cl_rhs_rigid", "cl_rhs_nominal")
 
 
 class Symbols:
@@ -101,19 +104,27 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
     # the stage function returns only xdot; the *_aux twin adds the recorded channels (called only
     # at recorded steps), so the RK stages do not pay for energy and other outputs.  The nominal
     # variant (controller model = plant, y_k = measured y) lets CSE share the dynamics terms.
-    for rigid, nominal, nm in ((False, False, "cl_rhs"), (True, False, "cl_rhs_rigid"),
-                               (False, True, "cl_rhs_nominal")):
+    stages = {}
+    for rigid, nominal, nm in zip((False, True, False), (False, False, True), STAGE_NAMES):
         xdot, aux = closed_loop(terms, S, rigid, nominal)
         what = "fused closed-loop right-hand side" + (" on the rigid slow plant (8)" if rigid else "")
         if nominal:
             what += (", controller model = plant, y_k = measured, SMIC law on every task row, "
                      "no fast law (pm, w_measured/quasi_static/rigid, w_impedance, w_secondary "
                      "and K_p unused)")
-        fns.append(GenFunction(nm, cse_function(nm, ins, [xdot], INPUT_NAMES, ["xdot"]), what,
-                               hot=True, lanes=True))
+        stages[nm] = cse_function(nm, ins, [xdot], INPUT_NAMES, ["xdot"])
+        fns.append(GenFunction(nm, stages[nm], what, hot=True, lanes=True))
         fns.append(GenFunction(nm + "_aux", cse_function(nm + "_aux", ins, [xdot, aux],
                                                          INPUT_NAMES, ["xdot", "aux"]),
                                what + "; with the recorded channels", hot=True))
+    # build-time specialisations of the stage functions (variants.py): a stage function each
+    # (no *_aux twin and no lane form: the parent's give the same values) and its predicate
+    layout = controller_layout(d)
+    for sp in SPECIALISATIONS:
+        fns.append(GenFunction(sp.name, specialised_function(sp, stages[sp.parent], layout),
+                               f"{sp.parent} specialised: {sp.doc}", hot=True))
+        fns.append(GenFunction(sp.holds_name, holds_function(sp, layout),
+                               f"1 if pc meets the assumptions of {sp.name}, else 0"))
     # compensator initialisation Z_c(0) = -F2^-1 (e_dot(0) + F1 e(0)) so that s_c(0) = 0
     qx, vx, _, _ = _state_parts(d, S.x)
     pe0, Fn0, f_env0, Qc0 = contact(terms, S.E, qx, vx, S.p)

@@ -27,6 +27,7 @@ from .channels import roles
 from .function_set import FunctionSet, build
 from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
+from .variants import SPECIALISATIONS
 
 #: pinned code-generation options (acados convention); written to the manifest
 CODEGEN_OPTIONS = {"casadi_int": "int", "casadi_real": "double", "with_header": True,
@@ -103,6 +104,9 @@ def manifest_of(fs: FunctionSet) -> dict:
         # the one place the library reads a model's roles (and role -> channel names) from
         "roles": roles(d),
         "functions": funcs,
+        # build-time specialisations of the stage functions (variants.py): each a group of
+        # functions, its parent and the pc entries whose values select it
+        "specialisations": [sp.to_json(fs.layouts["pc"]) for sp in SPECIALISATIONS],
         "versions": {"casadi": ca.__version__, "smic_codegen": __version__},
         # the plain-data description the model was generated from (smic.Model.spec)
         **({"spec": d.spec.flattened().to_dict()} if getattr(d, "spec", None) is not None else {}),

@@ -183,6 +183,16 @@ PYBIND11_MODULE(_core, m) {
       py::return_value_policy::reference, py::arg("path"),
       "Load a model library written by smic.compile_model; returns its registered model.");
   bind_options(m);
+  m.def(
+      "stage_function",
+      [](const smic::Model& model, const smic::RunOptions& options) {
+        smic::Data d = smic::make_run_data(model, options);
+        return std::string(model.functions[smic::stage_function(model, d)].name);
+      },
+      py::arg("model"), py::arg("options"),
+      "Name of the generated function a run of these options calls at every stage: the "
+      "first build-time specialisation of its variant whose assumptions hold for pc (same "
+      "values bit for bit), else the general one (cl_rhs, cl_rhs_rigid, cl_rhs_nominal).");
   m.def("simulate", &simulate, py::arg("model"), py::arg("options"),
         "Run one closed-loop simulation of RunOptions `options` (GIL released); returns a dict "
         "of arrays and the Status.");

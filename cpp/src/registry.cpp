@@ -116,6 +116,37 @@ Model build_model(const ModelEntry& e, const std::string& library) {
   m.f_rhs_aux[0] = expect_function(m, "cl_rhs_aux", cl_in, {m.nx, m.naux});
   m.f_rhs_aux[1] = expect_function(m, "cl_rhs_rigid_aux", cl_in, {m.nx, m.naux});
   m.f_rhs_aux[2] = expect_function(m, "cl_rhs_nominal_aux", cl_in, {m.nx, m.naux});
+  // build-time specialisations (codegen/smic_codegen/variants.py): every <stage>_holds with
+  // its stage function <stage>; the parent is the longest general stage name prefixing it.  A
+  // library without them (or with the predicate but not the stage, e.g. compiled lazily) runs
+  // the general variants, which give the same values.
+  {
+    static const char* const kStages[3] = {"cl_rhs", "cl_rhs_rigid", "cl_rhs_nominal"};
+    const std::string suffix = "_holds";
+    for (int i = 0; i < m.n_functions; ++i) {
+      const std::string fname = m.functions[i].name;
+      if (fname.size() <= suffix.size() ||
+          fname.compare(fname.size() - suffix.size(), suffix.size(), suffix) != 0)
+        continue;
+      const std::string stage = fname.substr(0, fname.size() - suffix.size());
+      Specialisation s;
+      std::size_t longest = 0;
+      for (int v = 0; v < 3; ++v) {
+        const std::string prefix = std::string(kStages[v]) + "_";
+        if (stage.compare(0, prefix.size(), prefix) == 0 && prefix.size() > longest) {
+          s.parent = v;
+          longest = prefix.size();
+        }
+      }
+      if (s.parent < 0)
+        bad_entry(name, fname + " names no specialisation of cl_rhs, cl_rhs_rigid or "
+                            "cl_rhs_nominal");
+      if (m.find(stage) < 0) continue;
+      s.f_stage = expect_function(m, stage.c_str(), cl_in, {m.nx});
+      s.f_holds = expect_function(m, fname.c_str(), {m.npc}, {1});
+      m.specialisations.push_back(s);
+    }
+  }
   m.f_init = expect_function(m, "cl_init", cl_in, {m.m});
   m.f_qdot = expect_function(m, "qdot", {m.nq, m.nv, m.np}, {m.nq});
   // the zero-order hold reads u from the aux channels: it is required

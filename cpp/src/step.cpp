@@ -77,12 +77,32 @@ Status check_limits(const Model& model, Data& d) {
 }
 }  // namespace
 
+int variant_of(const Data& d) {
+  return d.plant == PlantVariant::kRigid ? 1 : (d.nominal ? 2 : 0);
+}
+
 bool rhs(const Model& model, Data& d, double t, const double* x, double* xdot, double* aux) {
   eval_reference(model, d, t);
   eval_road(model, d, t);
-  const int v = d.plant == PlantVariant::kRigid ? 1 : (d.nominal ? 2 : 0);
+  const int v = variant_of(d);
+  // the recorded twin is the general variant's: a specialisation has the same values
   if (aux) return call_cl(model, d, model.f_rhs_aux[v], x, xdot, aux);
-  return call_cl(model, d, model.f_rhs[v], x, xdot, nullptr);
+  return call_cl(model, d, d.f_stage >= 0 ? d.f_stage : model.f_rhs[v], x, xdot, nullptr);
+}
+
+int stage_function(const Model& model, Data& d) {
+  const int v = variant_of(d);
+  if (!d.specialise) return model.f_rhs[v];
+  for (const Specialisation& s : model.specialisations) {
+    if (s.parent != v) continue;
+    const FunctionEntry& f = model.functions[s.f_holds];
+    double ok = 0.0;
+    const double** arg = d.arg.data();
+    arg[0] = d.pc.data();
+    d.res[0] = &ok;
+    if (f.eval(arg, d.res.data(), d.iw.data(), d.w.data(), 0) == 0 && ok == 1.0) return s.f_stage;
+  }
+  return model.f_rhs[v];
 }
 
 void reset(const Model& model, Data& d, const double* x0) {
@@ -101,6 +121,7 @@ void reset(const Model& model, Data& d, const double* x0) {
   d.limit_first_time = -1.0;
   d.limit_steps = 0;
   d.hold.assign(1 + model.nslow, 0.0);
+  d.f_stage = stage_function(model, d);
   if (d.control == ControlMode::kFixed) {
     d.hold[0] = 1.0;
     for (int i = 0; i < model.nslow; ++i) d.hold[1 + i] = d.u_fixed[i];

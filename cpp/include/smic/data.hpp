@@ -18,6 +18,7 @@ struct Data : RunOptions {
   std::vector<double> x;    // closed-loop state [q, qd, Z_c, I_s] (nx)
   std::vector<double> hold; // [w_hold, u_hold] applied-torque override (1 + nu)
   std::vector<double> z_held;  // zero-order hold: the controller's [Z_c, I_s] of this period (2 m)
+  int f_stage = -1;  // the stage function of this run (reset: stage_function); -1: the variant's
 
   // ---- status (written by step) ----
   Status status = Status::kOk;

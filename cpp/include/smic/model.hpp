@@ -20,6 +20,14 @@ enum class PlantVariant : int {
   kRigid = 1,     ///< slow model (8): y locked to the road input
 };
 
+/// A stage function specialised at build time (codegen/smic_codegen/variants.py): it computes
+/// its parent's xdot bit for bit when its predicate holds for the run's pc.
+struct Specialisation {
+  int parent = -1;   // the variant it specialises: index into Model::f_rhs
+  int f_stage = -1;  // <parent>_<tag>: the specialised stage function
+  int f_holds = -1;  // <parent>_<tag>_holds(pc) -> 1 when its assumptions hold
+};
+
 /// Immutable model: dimensions, function table and manifest.  Shared by all runs and threads.
 struct Model {
   std::string name;       // registry name
@@ -47,6 +55,8 @@ struct Model {
   // indices of the hot-path functions in `functions`
   int f_rhs[3] = {-1, -1, -1};      // cl_rhs, cl_rhs_rigid, cl_rhs_nominal
   int f_rhs_aux[3] = {-1, -1, -1};  // the same with the recorded channels (*_aux)
+  // every *_holds of the function table, in table order (= preference within a parent)
+  std::vector<Specialisation> specialisations;
   int f_init = -1;              // cl_init
   int f_qdot = -1;              // qdot: q' = S(q) v (nonholonomic semi-implicit Euler)
   // largest work sizes over all functions (Data allocates these once)

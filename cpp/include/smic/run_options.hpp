@@ -92,6 +92,9 @@ struct RunOptions {
   std::vector<double> u_fixed;   ///< torque for ControlMode::kFixed (nslow) [N or N m]
   double state_bound = 1e6;      ///< divergence bound on |x_i| (> 0)
   bool nominal = false;  ///< controller model = plant and y_k = y: use the fused nominal variant
+  /// run the stages with the model's first build-time specialisation of the variant whose
+  /// assumptions hold for pc (bitwise the same trajectory; false: always the general variant)
+  bool specialise = true;
   /// ill-conditioned task Jacobian check (Status::kIllConditioned) at every sample: stop when
   /// r = s^2 / (s^2 + k_m) < min_dls_ratio; in [0, 1), 0: off
   double min_dls_ratio = 0.0;
@@ -139,6 +142,9 @@ void for_each_field(Visitor&& visit) {
   visit("state_bound", &O::state_bound, S::kScalar, "divergence bound on |x_i|, > 0");
   visit("nominal", &O::nominal, S::kScalar,
         "use the fused nominal closed loop (controller model = plant, SMIC on every row)");
+  visit("specialise", &O::specialise, S::kScalar,
+        "use a build-time specialisation of the closed loop whose assumptions hold for pc "
+        "(e.g. diagonal gains; the same trajectory bit for bit); false: the general variant");
   visit("min_dls_ratio", &O::min_dls_ratio, S::kScalar,
         "stop (Status.ILL_CONDITIONED) when s^2/(s^2 + k_m) of jac.sigma_min falls below; "
         "in [0, 1), 0: off");

@@ -13,9 +13,15 @@ namespace smic {
 /// Returns false if the generated function reported an error.
 bool rhs(const Model& model, Data& data, double t, const double* x, double* xdot, double* aux);
 
+/// Index of the generated stage function the RK stages of this run call: the first of the
+/// model's specialisations of the run's variant (plant, nominal) whose `*_holds(pc)` is 1, else
+/// the variant's general function (always it when `data.specialise` is false).  `reset` stores
+/// it in `data.f_stage`.
+int stage_function(const Model& model, Data& data);
+
 /// Set the initial state: `x0` holds [q, qd] (2 nq); the compensator starts on the sliding
 /// surface (Z_c(0) = -F2^-1(e_dot + F1 e), docs/method.md §1.10) and I_s(0) = 0.  Resets time
-/// and status; if cl_init reports an error the status is kInitError (fail_step 0) and `run`
+/// and status, picks the stage function (stage_function); if cl_init reports an error the status is kInitError (fail_step 0) and `run`
 /// takes no step.
 void reset(const Model& model, Data& data, const double* x0);
 
