@@ -77,13 +77,28 @@ Status check_limits(const Model& model, Data& d) {
 }
 }  // namespace
 
-int variant_of(const Data& d) {
+static inline int variant_of(const Data& d) {
   return d.plant == PlantVariant::kRigid ? 1 : (d.nominal ? 2 : 0);
 }
 
-bool rhs(const Model& model, Data& d, double t, const double* x, double* xdot, double* aux) {
+// The time inputs of a stage at t: the reference and (unless the road is off: reset wrote its
+// zeros) the road input
+static void eval_inputs(const Model& model, Data& d, double t) {
   eval_reference(model, d, t);
-  eval_road(model, d, t);
+  if (d.road_kind != RoadKind::kNone) eval_road(model, d, t);
+}
+
+// One RK stage k = f(t, x) with the run's stage function; `same_time`: the inputs at t are
+// already in d.ref / d.road (RK4's second and third stages share t + h/2)
+static inline bool stage(const Model& model, Data& d, double t, bool same_time, const double* x,
+                  double* k) {
+  if (!same_time) eval_inputs(model, d, t);
+  return call_cl(model, d, d.f_stage >= 0 ? d.f_stage : model.f_rhs[variant_of(d)], x, k,
+                 nullptr);
+}
+
+bool rhs(const Model& model, Data& d, double t, const double* x, double* xdot, double* aux) {
+  eval_inputs(model, d, t);
   const int v = variant_of(d);
   // the recorded twin is the general variant's: a specialisation has the same values
   if (aux) return call_cl(model, d, model.f_rhs_aux[v], x, xdot, aux);
@@ -128,7 +143,7 @@ void reset(const Model& model, Data& d, const double* x0) {
   }
   // start on the sliding surface: Z_c(0) = -F2^-1 (e_dot(0) + F1 e(0))
   eval_reference(model, d, 0.0);
-  eval_road(model, d, 0.0);
+  eval_road(model, d, 0.0);  // also the zeros a run without road input keeps (eval_inputs)
   // d.k1 (nx >= m) is scratch between steps
   if (!call_cl(model, d, model.f_init, d.x.data(), d.k1.data(), nullptr)) {
     d.status = Status::kInitError;  // `run` then takes no step and records nothing
@@ -146,16 +161,22 @@ Status step(const Model& model, Data& d) {
     Vec x(d.x.data(), n), xs(d.xs.data(), n);
     Vec k1(d.k1.data(), n), k2(d.k2.data(), n), k3(d.k3.data(), n), k4(d.k4.data(), n);
     switch (d.integrator) {
-      case Integrator::kRK4:
-        if (!rhs(model, d, t, d.x.data(), d.k1.data(), nullptr)) goto eval_error;
-        xs = x + (0.5 * h) * k1;
-        if (!rhs(model, d, t + 0.5 * h, d.xs.data(), d.k2.data(), nullptr)) goto eval_error;
-        xs = x + (0.5 * h) * k2;
-        if (!rhs(model, d, t + 0.5 * h, d.xs.data(), d.k3.data(), nullptr)) goto eval_error;
-        xs = x + h * k3;
-        if (!rhs(model, d, t + h, d.xs.data(), d.k4.data(), nullptr)) goto eval_error;
-        x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+      case Integrator::kRK4: {
+        // plain loops with Eigen's element-wise order (the same bits): no expression set-up
+        // on these short vectors
+        double *X = d.x.data(), *XS = d.xs.data();
+        double *K1 = d.k1.data(), *K2 = d.k2.data(), *K3 = d.k3.data(), *K4 = d.k4.data();
+        const double h2 = 0.5 * h, h6 = h / 6.0;
+        if (!stage(model, d, t, false, X, K1)) goto eval_error;
+        for (int i = 0; i < n; ++i) XS[i] = X[i] + h2 * K1[i];
+        if (!stage(model, d, t + h2, false, XS, K2)) goto eval_error;
+        for (int i = 0; i < n; ++i) XS[i] = X[i] + h2 * K2[i];
+        if (!stage(model, d, t + h2, true, XS, K3)) goto eval_error;
+        for (int i = 0; i < n; ++i) XS[i] = X[i] + h * K3[i];
+        if (!stage(model, d, t + h, false, XS, K4)) goto eval_error;
+        for (int i = 0; i < n; ++i) X[i] += h6 * (((K1[i] + 2.0 * K2[i]) + 2.0 * K3[i]) + K4[i]);
         break;
+      }
       case Integrator::kHeun:
         if (!rhs(model, d, t, d.x.data(), d.k1.data(), nullptr)) goto eval_error;
         xs = x + h * k1;
