@@ -51,6 +51,30 @@ def _write_if_changed(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+#: after ``#include <math.h>`` of every generated C file: fmin / fmax as inline C with the
+#: results of glibc's x86-64 fmin / fmax (``minsd`` / ``maxsd`` on ordered operands, the other
+#: operand when one is NaN).  GCC never inlines libm's (their NaN rule is not ``minsd``'s), and
+#: the calls were 17 % of model 1's RK4 step (saturation and boundary layer, 26 per step).
+MINMAX_PRELUDE = """
+/* smic: fmin/fmax inline, the same values as libm's (codegen/smic_codegen/emit.py) */
+static inline double smic_fmin(double x, double y) {
+  return x != x ? y : (y != y ? x : (x < y ? x : y));
+}
+static inline double smic_fmax(double x, double y) {
+  return x != x ? y : (y != y ? x : (x > y ? x : y));
+}
+#define fmin(x, y) smic_fmin(x, y)
+#define fmax(x, y) smic_fmax(x, y)
+"""
+
+
+def _inline_minmax(c_text: str) -> str:
+    head = "#include <math.h>\n"
+    if head not in c_text:
+        return c_text
+    return c_text.replace(head, head + MINMAX_PRELUDE, 1)
+
+
 def _generate_c(directory: Path, stem: str, fns) -> tuple[str, str]:
     cg = ca.CodeGenerator(stem + ".c", dict(CODEGEN_OPTIONS))
     for f in fns:
@@ -58,7 +82,7 @@ def _generate_c(directory: Path, stem: str, fns) -> tuple[str, str]:
     tmpdir = directory / ".tmp_cg"
     tmpdir.mkdir(exist_ok=True)
     cg.generate(str(tmpdir) + os.sep)
-    c_text = (tmpdir / (stem + ".c")).read_text()
+    c_text = _inline_minmax((tmpdir / (stem + ".c")).read_text())
     h_text = (tmpdir / (stem + ".h")).read_text()
     for f in tmpdir.iterdir():
         f.unlink()

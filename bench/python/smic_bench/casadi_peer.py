@@ -5,7 +5,12 @@ virtual machine and compiled (its generated C at ``-O3``, loaded with ``casadi.e
 The step is ``x_{k+1} = RK4(x_k, t_k)`` with the reference x_d(t) and the road input built
 symbolically (:func:`smic_bench.reference.reference_casadi`), plant, controller and environment
 parameters as inputs (as in the core), and the same right-hand side variant the core uses for
-the run (``cl_rhs_nominal`` when ``RunInputs.nominal``, else ``cl_rhs``).
+the run (``cl_rhs_nominal`` when ``RunInputs.nominal``, else ``cl_rhs``).  The peer gets the
+general variant with every gain as an input, as a CasADi user would write the closed loop;
+smic's build-time specialisations (``smic_codegen.variants``) are smic's own work.
+
+The compiled peer is built with each of :data:`FLAG_SETS` and the fastest is reported: the best
+flags found for either side (smic's generated C takes ``-O2 -fno-math-errno``).
 """
 
 from __future__ import annotations
@@ -22,6 +27,11 @@ from smic import _core
 
 from . import ROOT
 from .reference import reference_casadi
+
+#: C flags the compiled peer is tried with (the fastest counts): CasADi's usual ``-O3``, the
+#: flags of the issue's measurement (not portable: this CPU only), and smic's own
+FLAG_SETS = (("-O3", "-march=native", "-fno-math-errno"), ("-O2", "-fno-math-errno"),
+             ("-O3", "-DNDEBUG"))
 
 
 def _codegen():
@@ -141,8 +151,9 @@ class CasadiPeer:
         """State after ``nsteps`` steps from ``x0`` at step ``n0``, in CasADi's VMs."""
         return self._call(self.run_fn, x0, n0)
 
-    def compile(self, workdir=None, flags=("-O3", "-DNDEBUG")) -> None:
-        """Generate C for the run function, compile it to a shared library and load it."""
+    def compile(self, workdir=None, flags=FLAG_SETS[0]) -> None:
+        """Generate C for the run function, compile it to a shared library with ``flags`` and
+        load it (the current compiled function; one library per flag set, so each loads anew)."""
         import time
 
         import casadi as ca
@@ -154,7 +165,8 @@ class CasadiPeer:
         cg = ca.CodeGenerator(name + ".c", {"with_header": False})
         cg.add(self.run_fn)
         cg.generate(str(wd) + os.sep)
-        so = wd / (name + ".so")
+        tag = "".join(c if c.isalnum() else "_" for c in "".join(flags))
+        so = wd / f"{name}{tag}.so"
         cc = os.environ.get("CC", "cc")
         subprocess.run([cc, *flags, "-fPIC", "-shared", "-o", str(so), str(wd / (name + ".c")),
                         "-lm"], check=True)
