@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,7 +76,19 @@ def _inline_minmax(c_text: str) -> str:
     return c_text.replace(head, head + MINMAX_PRELUDE, 1)
 
 
-def _generate_c(directory: Path, stem: str, fns) -> tuple[str, str]:
+_NULL_IN = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0;")
+_NULL_OUT = re.compile(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)")
+
+
+def _dense_io(c_text: str) -> str:
+    """CasADi's C reads a NULL input as zeros and skips a NULL output: one test and branch per
+    input element and output element (a fifth of model 1's stage function).  The closed-loop
+    functions are always called with every pointer set (``cpp/src/step.cpp``, ``Model.evaluate``),
+    so the hot files read and write them directly (codegen/CONVENTIONS.md)."""
+    return _NULL_OUT.sub(r"\2", _NULL_IN.sub(r"arg[\1][\2];", c_text))
+
+
+def _generate_c(directory: Path, stem: str, fns, dense_io: bool = False) -> tuple[str, str]:
     cg = ca.CodeGenerator(stem + ".c", dict(CODEGEN_OPTIONS))
     for f in fns:
         cg.add(f)
@@ -83,6 +96,8 @@ def _generate_c(directory: Path, stem: str, fns) -> tuple[str, str]:
     tmpdir.mkdir(exist_ok=True)
     cg.generate(str(tmpdir) + os.sep)
     c_text = _inline_minmax((tmpdir / (stem + ".c")).read_text())
+    if dense_io:
+        c_text = _dense_io(c_text)
     h_text = (tmpdir / (stem + ".h")).read_text()
     for f in tmpdir.iterdir():
         f.unlink()
@@ -326,7 +341,7 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> Gene
     texts = {}
     hot_stem, hot2_stem, terms_stem = source_stems(name)
     for stem, fns in ((hot_stem, halves[0]), (hot2_stem, halves[1]), (terms_stem, rest)):
-        texts[stem] = _generate_c(mdir, stem, fns)
+        texts[stem] = _generate_c(mdir, stem, fns, dense_io=stem != terms_stem)
     manifest = manifest_of(fs)
     digest = hashlib.sha256()
     for stem in sorted(texts):
