@@ -180,3 +180,34 @@ def test_report_from_a_quick_python_run(tmp_path):
     assert {t["target"].split()[0] for t in out["targets"]} >= {"model-1", "Python"}
     suite.dump_json(out, tmp_path / "r.json")
     assert json.loads((tmp_path / "r.json").read_text())["peers"]["numpy"]["timing"]["cpu_median"] > 0
+
+
+def test_bound_reports_counts_ceilings_and_the_casadi_pipeline(bench_exes):
+    """bench/python/smic_bench/bound.py, quick: model 1's stage function, its SX and callgrind
+    counts, the machine's ceilings, the peer checked and timed, the target row and section."""
+    pytest.importorskip("casadi")
+    from smic_bench import bound
+
+    bd, exes = bench_exes
+    s = suite.Settings(cpp=False, quick=True, peers=("casadi_compiled",), repetitions=2,
+                       log=io.StringIO())
+    out = {"cpp_profile": str(exes["profile"])}
+    bound.run(s, out)
+    r = out["bound"]["models"]["model1"]
+    assert r["stage_function"] == "cl_rhs_nominal_diag"
+    # the specialisation has fewer SX instructions than the general variant
+    assert 0 < r["sx"]["stage_arith"] < r["sx"]["stage"] < r["sx"]["general"]
+    k = out["bound"]["kernels"]
+    if "skipped" not in k:
+        assert k["fp_ops_per_ns"] > 0 and k["instr_per_ns"] > 0 and r["bound_ns"] > 0
+    cg = r["callgrind"]
+    if "skipped" not in cg:
+        assert cg["instructions"] > cg["by_part"]["generated"] > 0
+    assert r["peers"] and all(p["check"]["ok"] for p in r["peers"])
+    assert r["best_peer"]["ratio"] > 0
+    rows = {t["target"]: t for t in bound.target_rows(out)}
+    row = rows["model-1 RK4 step <= 0.5x the same-math CasADi pipeline (best flags)"]
+    assert row["met"] in (True, False) and row["value"].endswith("x")
+    assert rows["model-2 RK4 step <= 0.5x the same-math CasADi pipeline (best flags)"]["met"] is None
+    md = "\n".join(bound.markdown(out))
+    assert "## Step against its bound" in md and "`cl_rhs_nominal_diag`" in md

@@ -31,7 +31,8 @@ def build(build_dir, *, python=None, build_type="Release", google="AUTO", mujoco
           native=False, jobs=2, quiet=True) -> dict:
     """Configure and build ``bench/cpp`` standalone into ``build_dir``.
 
-    Returns ``{"builtin": path, "gbench": path or None}``.  Raises :class:`BuildUnavailable` if
+    Returns ``{"builtin": path, "gbench": path or None, "profile": path or None}``
+    (``smic_profile``: the bare step loop for callgrind).  Raises :class:`BuildUnavailable` if
     cmake or a compiler is missing and ``subprocess.CalledProcessError`` (with the log in its
     ``output``) if the build fails.
     """
@@ -55,7 +56,8 @@ def build(build_dir, *, python=None, build_type="Release", google="AUTO", mujoco
         raise subprocess.CalledProcessError(out2.returncode, b, output=out2.stdout + out2.stderr)
     if not quiet:
         print(out.stdout + out2.stdout)
-    exes = {"builtin": bd / "smic_bench_builtin", "gbench": bd / "smic_bench_gbench"}
+    exes = {"builtin": bd / "smic_bench_builtin", "gbench": bd / "smic_bench_gbench",
+            "profile": bd / "smic_profile"}
     return {k: (p if p.exists() else None) for k, p in exes.items()}
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from . import bound
+
 
 def _f(v, nd=0):
     return "–" if v is None else f"{v:,.{nd}f}"
@@ -104,6 +106,7 @@ def markdown(out: dict) -> str:
         if pn:
             L.append(f"* `smic.prepare()` alone for new plant parameters (static equilibrium "
                      f"solved): {pn['cpu_median']:.1f} µs ({pn['cpu_min']:.1f})")
+    L += bound.markdown(out)
     # ---- microbenchmarks
     for model, res in out.get("cpp", {}).items():
         ctx = res.get("context", {})

@@ -16,7 +16,7 @@ import numpy as np
 
 import smic
 
-from . import BENCH, ROOT, cppbench, machine
+from . import BENCH, ROOT, bound, cppbench, machine
 from .timing import measure, paired
 
 #: issue 6's targets on this machine (ratios from one run; absolute ns as orientation)
@@ -78,6 +78,8 @@ def run_cpp(s: Settings, out: dict) -> None:
     exes = cppbench.build(s.build_dir)
     out["cpp_build_seconds"] = round(time.perf_counter() - t0, 1)
     exe = exes["gbench"] or exes["builtin"]
+    if exes.get("profile"):  # the bare step loop for callgrind (bound.py)
+        out["cpp_profile"] = str(exes["profile"])
     out["cpp_backend"] = "google-benchmark" if exes["gbench"] else "builtin"
     out["cpp"] = {}
     scen = [("model1", "model1-wall", ".", BENCH / "mjcf" / "model1_passive.xml")]
@@ -310,6 +312,7 @@ def evaluate_targets(out) -> list:
                      "value": f"{m2['cpu_median']:.0f} ns", "met": m2["cpu_median"] <= t["model2_step_ns"],
                      "evidence": f"C++ microbenchmark step/rk4 on model2-wall, median CPU time "
                                  f"(min {m2['cpu_min']:.0f} ns)"})
+    rows += bound.target_rows(out)
     sc = out.get("simulate_call")
     if sc:
         rk4 = out["smic_python"]["rk4"]["cpu_median"] / 1e3
@@ -333,6 +336,7 @@ def run_all(s: Settings, command: str = "") -> dict:
         run_cpp(s, out)
     run_smic_python(s, out)
     run_peers(s, out)
+    bound.run(s, out)
     out["machine"]["load_avg_end"] = machine.load()
     out["targets"] = evaluate_targets(out)
     return out
