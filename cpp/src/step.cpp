@@ -1,5 +1,7 @@
 // smic: the closed-loop right-hand side, THE step, and the recording run loop.
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Core>
 
@@ -30,17 +32,14 @@ bool call_cl(const Model& model, Data& d, int fi, const double* x, double* out0,
 // flag the first non-finite or out-of-bound component of x
 Status check_state(const Model& model, Data& d) {
   const double* x = d.x.data();
+  // one comparison per component on the good path: NaN compares false, and the bound is
+  // capped at the largest double so that an infinite state never passes an infinite bound
+  const double bound = std::min(d.state_bound, std::numeric_limits<double>::max());
   for (int i = 0; i < model.nx; ++i) {
-    if (!std::isfinite(x[i])) {
-      d.fail_index = i;
-      d.fail_value = x[i];
-      return Status::kNonFinite;
-    }
-    if (std::abs(x[i]) > d.state_bound) {
-      d.fail_index = i;
-      d.fail_value = x[i];
-      return Status::kStateBound;
-    }
+    if (std::abs(x[i]) <= bound) continue;
+    d.fail_index = i;
+    d.fail_value = x[i];
+    return std::isfinite(x[i]) ? Status::kStateBound : Status::kNonFinite;
   }
   return Status::kOk;
 }

@@ -16,8 +16,8 @@ For model 1 and model 2 (``model<k>-wall``):
 * **the same-math CasADi pipeline** (:mod:`smic_bench.casadi_peer`: the RK4 step of the general
   ``cl_rhs_nominal``, ``cse``, ``mapaccum``, ``casadi.external``), compiled with every flag set of
   :data:`smic_bench.casadi_peer.FLAG_SETS`, each checked against smic and timed alternately with
-  ``smic.simulate`` in this process; its fastest build is the peer of the target
-  "step <= 0.5x the pipeline".
+  ``smic.simulate`` in this process; its fastest build (by its own time) is the peer of the
+  target "step <= 0.5x the pipeline", the ratio the median over the alternated pairs.
 """
 
 from __future__ import annotations
@@ -187,11 +187,13 @@ def run(s, out: dict) -> None:
                       if "casadi_compiled" in s.peers else [])
         timed = [p for p in r["peers"] if p["timing"]]
         if timed:
-            tm = max(timed, key=lambda p: p["timing"]["ratio"])  # the peer's fastest build
+            # the peer's fastest build (its own time); the ratio is the median over the pairs
+            # of that build's alternated timings (robust to load changing between pairs)
+            tm = min(timed, key=lambda p: p["timing"]["cpu_median"])
             r["best_peer"] = {"flags": tm["flags"], "peer_ns": tm["timing"]["cpu_median"],
                               "smic_ns": tm["timing"]["ref"]["cpu_median"],
-                              "ratio": 1 / tm["timing"]["ratio"],
-                              "ratio_per_pair": 1 / tm["timing"]["ratio_per_pair_median"]}
+                              "ratio": 1 / tm["timing"]["ratio_per_pair_median"],
+                              "ratio_of_medians": 1 / tm["timing"]["ratio"]}
         k, cg = res["kernels"], r["callgrind"]
         if "fp_ops_per_ns" in k:
             r["bound_fp_ns"] = r["sx"]["stage_arith"] / k["fp_ops_per_ns"]
@@ -299,7 +301,8 @@ def markdown(out: dict) -> list:
             tm = p["timing"]
             L.append(f"* {name}, `{' '.join(p['flags'])}`: "
                      + (f"peer {tm['cpu_median']:,.0f} ns, smic {tm['ref']['cpu_median']:,.0f} "
-                        f"ns, ratio {1 / tm['ratio']:.3f}" if tm else "not timed")
+                        f"ns, smic / peer {1 / tm['ratio_per_pair_median']:.3f} (median of "
+                        f"{tm['repeat']} pairs)" if tm else "not timed")
                      + f"; agrees to {p['check']['max_rel_err']:.1e} over "
                        f"{p['check']['horizon_s']:g} s; compiled in {p['compile_seconds']:g} s")
     return L
