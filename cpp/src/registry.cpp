@@ -117,11 +117,10 @@ Model build_model(const ModelEntry& e, const std::string& library) {
   m.f_rhs_aux[1] = expect_function(m, "cl_rhs_rigid_aux", cl_in, {m.nx, m.naux});
   m.f_rhs_aux[2] = expect_function(m, "cl_rhs_nominal_aux", cl_in, {m.nx, m.naux});
   // build-time specialisations (codegen/smic_codegen/variants.py): every <stage>_holds with
-  // its stage function <stage>; the parent is the longest general stage name prefixing it.  A
-  // library without them (or with the predicate but not the stage, e.g. compiled lazily) runs
-  // the general variants, which give the same values.
+  // its stage function <stage>; the parent is the longest general stage name (f_rhs) prefixing
+  // it.  A library without them (or with the predicate but not the stage, e.g. compiled
+  // lazily) runs the general variants, which give the same values.
   {
-    static const char* const kStages[3] = {"cl_rhs", "cl_rhs_rigid", "cl_rhs_nominal"};
     const std::string suffix = "_holds";
     for (int i = 0; i < m.n_functions; ++i) {
       const std::string fname = m.functions[i].name;
@@ -132,7 +131,7 @@ Model build_model(const ModelEntry& e, const std::string& library) {
       Specialisation s;
       std::size_t longest = 0;
       for (int v = 0; v < 3; ++v) {
-        const std::string prefix = std::string(kStages[v]) + "_";
+        const std::string prefix = std::string(m.functions[m.f_rhs[v]].name) + "_";
         if (stage.compare(0, prefix.size(), prefix) == 0 && prefix.size() > longest) {
           s.parent = v;
           longest = prefix.size();

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 
+#include "smic/lanes.hpp"  // rhs_variant
 #include "smic/step.hpp"
 
 namespace smic {
@@ -76,10 +77,6 @@ Status check_limits(const Model& model, Data& d) {
 }
 }  // namespace
 
-static inline int variant_of(const Data& d) {
-  return d.plant == PlantVariant::kRigid ? 1 : (d.nominal ? 2 : 0);
-}
-
 // The time inputs of a stage at t: the reference and (unless the road is off: reset wrote its
 // zeros) the road input
 static void eval_inputs(const Model& model, Data& d, double t) {
@@ -89,23 +86,23 @@ static void eval_inputs(const Model& model, Data& d, double t) {
 
 // One RK stage k = f(t, x) with the run's stage function; `same_time`: the inputs at t are
 // already in d.ref / d.road (RK4's second and third stages share t + h/2)
-static inline bool stage(const Model& model, Data& d, double t, bool same_time, const double* x,
-                  double* k) {
+static inline bool stage(const Model& model, Data& d, double t, bool same_time,
+                         const double* x, double* k) {
   if (!same_time) eval_inputs(model, d, t);
-  return call_cl(model, d, d.f_stage >= 0 ? d.f_stage : model.f_rhs[variant_of(d)], x, k,
+  return call_cl(model, d, d.f_stage >= 0 ? d.f_stage : model.f_rhs[rhs_variant(d)], x, k,
                  nullptr);
 }
 
 bool rhs(const Model& model, Data& d, double t, const double* x, double* xdot, double* aux) {
   eval_inputs(model, d, t);
-  const int v = variant_of(d);
+  const int v = rhs_variant(d);
   // the recorded twin is the general variant's: a specialisation has the same values
   if (aux) return call_cl(model, d, model.f_rhs_aux[v], x, xdot, aux);
   return call_cl(model, d, d.f_stage >= 0 ? d.f_stage : model.f_rhs[v], x, xdot, nullptr);
 }
 
 int stage_function(const Model& model, Data& d) {
-  const int v = variant_of(d);
+  const int v = rhs_variant(d);
   if (!d.specialise) return model.f_rhs[v];
   for (const Specialisation& s : model.specialisations) {
     if (s.parent != v) continue;
