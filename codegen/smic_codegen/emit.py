@@ -69,7 +69,17 @@ static inline double smic_fmax(double x, double y) {
 """
 
 
+#: CasADi's per-file helpers (``casadi_real casadi_sq(casadi_real x) { ... }``): global symbols,
+#: which GCC may not inline in position-independent code (semantic interposition), i.e. in
+#: ``_core`` and every user-model library, where they were 1,100 of a model-1 step's 6,300
+#: instructions (callgrind inside the Python module).  Made ``static``, they inline everywhere.
+_HELPER_DEF = re.compile(r"^casadi_real (casadi_\w+)\(", re.M)
+
+
 def _inline_minmax(c_text: str) -> str:
+    """The generated C with fmin / fmax inline (:data:`MINMAX_PRELUDE`) and CasADi's helpers
+    static; the same values."""
+    c_text = _HELPER_DEF.sub(r"static casadi_real \1(", c_text)
     head = "#include <math.h>\n"
     if head not in c_text:
         return c_text
