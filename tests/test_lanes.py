@@ -123,7 +123,11 @@ def test_lanes_build_only_when_asked_and_a_cached_lane_build_serves(arm3_lanes, 
     # a fresh cache: no lane forms unless asked; "auto" runs one at a time, a width says how
     fresh = smic.compile_model(spec, cache=tmp_path)
     assert list(_core.get_model(fresh.name).lane_widths) == []
-    assert fresh.manifest["content_hash"] == arm3_lanes.manifest["content_hash"]
+    # the same model as the lane build, variant group for variant group (the lane build holds
+    # the groups the process had loaded: conftest's variants="all")
+    same = smic.compile_model(spec, cache=tmp_path,
+                              variants=arm3_lanes.manifest["variants"]["built"])
+    assert same.manifest["content_hash"] == arm3_lanes.manifest["content_hash"]
     df = smic.sweep(base, points=[{"sim.t_final": 0.004}], progress=False)
     assert df.attrs["lanes"] == 1 and list(df["status"]) == ["ok"]
     with pytest.raises(ConfigError, match=r"lanes = 4: model arm3 has no lane forms \(compile "
@@ -242,3 +246,13 @@ def test_an_unknown_operation_is_named():
     fn = ca.Function("f", [x], [ca.erfinv(x)])
     with pytest.raises(lanes.LaneEmitError, match="OP_ERFINV"):
         lanes.lane_c([fn])
+
+
+def test_a_lane_build_keeps_the_loaded_variant_groups(arm3_lanes):
+    """conftest loads arm3 with every variant group; asking for its lane forms afterwards must
+    not swap in a library with the default group only (direct model.evaluate calls of the
+    other variants, e.g. tests/codegen, would then fail)."""
+    m = smic.get_model("arm3")
+    assert _core.get_model("arm3").lane_widths  # the lane forms are there
+    for fn in ("cl_rhs", "cl_rhs_aux", "cl_rhs_rigid", "cl_rhs_rigid_aux", "cl_rhs_nominal_aux"):
+        assert fn in m.functions, fn

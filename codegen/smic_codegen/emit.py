@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
 from .sources import (TERMS_PARTS, VARIANT_GROUPS, check_groups, lanes_stem, model_units, stem,
                       unit_name, units)
+from .variants import SPECIALISATIONS
 
 #: pinned code-generation options (acados convention); written to the manifest
 CODEGEN_OPTIONS = {"casadi_int": "int", "casadi_real": "double", "with_header": True,
@@ -54,14 +56,62 @@ def _write_if_changed(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _generate_c(directory: Path, stem: str, fns) -> tuple[str, str]:
+#: after ``#include <math.h>`` of every generated C file: fmin / fmax as inline C with the
+#: results of glibc's x86-64 fmin / fmax (``minsd`` / ``maxsd`` on ordered operands, the other
+#: operand when one is NaN).  GCC never inlines libm's (their NaN rule is not ``minsd``'s), and
+#: the calls were 17 % of model 1's RK4 step (saturation and boundary layer, 26 per step).
+MINMAX_PRELUDE = """
+/* smic: fmin/fmax inline, the same values as libm's (codegen/smic_codegen/emit.py) */
+static inline double smic_fmin(double x, double y) {
+  return x != x ? y : (y != y ? x : (x < y ? x : y));
+}
+static inline double smic_fmax(double x, double y) {
+  return x != x ? y : (y != y ? x : (x > y ? x : y));
+}
+#define fmin(x, y) smic_fmin(x, y)
+#define fmax(x, y) smic_fmax(x, y)
+"""
+
+
+#: CasADi's per-file helpers (``casadi_real casadi_sq(casadi_real x) { ... }``): global symbols,
+#: which GCC may not inline in position-independent code (semantic interposition), i.e. in
+#: ``_core`` and every user-model library, where they were 1,100 of a model-1 step's 6,300
+#: instructions (callgrind inside the Python module).  Made ``static``, they inline everywhere.
+_HELPER_DEF = re.compile(r"^casadi_real (casadi_\w+)\(", re.M)
+
+
+def _inline_minmax(c_text: str) -> str:
+    """The generated C with fmin / fmax inline (:data:`MINMAX_PRELUDE`) and CasADi's helpers
+    static; the same values."""
+    c_text = _HELPER_DEF.sub(r"static casadi_real \1(", c_text)
+    head = "#include <math.h>\n"
+    if head not in c_text:
+        return c_text
+    return c_text.replace(head, head + MINMAX_PRELUDE, 1)
+
+
+_NULL_IN = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0;")
+_NULL_OUT = re.compile(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)")
+
+
+def _dense_io(c_text: str) -> str:
+    """CasADi's C reads a NULL input as zeros and skips a NULL output: one test and branch per
+    input element and output element (a fifth of model 1's stage function).  The closed-loop
+    functions are always called with every pointer set (``cpp/src/step.cpp``, ``Model.evaluate``),
+    so the hot files read and write them directly (codegen/CONVENTIONS.md)."""
+    return _NULL_OUT.sub(r"\2", _NULL_IN.sub(r"arg[\1][\2];", c_text))
+
+
+def _generate_c(directory: Path, stem: str, fns, dense_io: bool = False) -> tuple[str, str]:
     cg = ca.CodeGenerator(stem + ".c", dict(CODEGEN_OPTIONS))
     for f in fns:
         cg.add(f)
     tmpdir = directory / ".tmp_cg"
     tmpdir.mkdir(exist_ok=True)
     cg.generate(str(tmpdir) + os.sep)
-    c_text = (tmpdir / (stem + ".c")).read_text()
+    c_text = _inline_minmax((tmpdir / (stem + ".c")).read_text())
+    if dense_io:
+        c_text = _dense_io(c_text)
     h_text = (tmpdir / (stem + ".h")).read_text()
     for f in tmpdir.iterdir():
         f.unlink()
@@ -116,6 +166,9 @@ def manifest_of(fs: FunctionSet, groups=VARIANT_GROUPS) -> dict:
                                 for grp in VARIANT_GROUPS
                                 if any(g.group == grp for g in fs.functions)},
                      "built": list(check_groups(groups))},
+        # build-time specialisations of the stage functions (variants.py): each a group of
+        # functions, its parent and the pc entries whose values select it
+        "specialisations": [sp.to_json(fs.layouts["pc"]) for sp in SPECIALISATIONS],
         "versions": {"casadi": ca.__version__, "smic_codegen": __version__},
         # the plain-data description the model was generated from (smic.Model.spec)
         **({"spec": d.spec.flattened().to_dict()} if getattr(d, "spec", None) is not None else {}),
@@ -322,7 +375,9 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
         min(parts, key=lambda h: sum(g.n_instructions() for g in h)).append(f)
     for part in parts:  # manifest order within a file (deterministic, readable)
         part.sort(key=lambda f: [g.name for g in kept].index(f.name()[len(prefix):]))
-    texts = {stem(name, u): _generate_c(mdir, stem(name, u), fns) for u, fns in by_unit.items()}
+    # the closed-loop units are always called with every pointer set: no NULL tests (_dense_io)
+    texts = {stem(name, u): _generate_c(mdir, stem(name, u), fns, dense_io=u.startswith("cl_"))
+             for u, fns in by_unit.items()}
     manifest = manifest_of(fs, groups)
     digest = hashlib.sha256()
     for st in sorted(texts):

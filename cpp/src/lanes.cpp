@@ -43,7 +43,7 @@ int auto_lane_width(const Model& model) {
 }
 
 int rhs_variant(const Data& d) {
-  return d.plant == PlantVariant::kRigid ? 1 : (d.nominal ? 2 : 0);
+  return stage_variant(d.plant, d.nominal);  // model.hpp: the one rule
 }
 
 LaneStepper::LaneStepper(const Model& model, int width) : model_(model), width_(width) {

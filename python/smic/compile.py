@@ -558,9 +558,12 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
         raise ConfigError(f"lanes = {lanes!r}: expected True (also build the lane forms) or "
                           "False")
     root = Path(cache).expanduser() if cache is not None else cache_dir()
-    loaded = None if force else _loaded_superset(root, spec, lanes, groups)
+    loaded, held, held_lanes = ((None, (), False) if force
+                                else _loaded_superset(root, spec, lanes, groups))
     if loaded is not None:  # never replace a loaded build by one with fewer variant groups
         return loaded
+    # nor by one lacking what it holds (e.g. lanes=True after variants="all"): keep it
+    groups, lanes = _groups([*groups, *held]), lanes or held_lanes
     lib = None if force else _find_cached(root, spec, lanes, groups)
     if lib is None:
         key, record = build_key(spec, lanes=lanes, variants=groups)
@@ -577,28 +580,31 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
 
 
 def _loaded_superset(root: Path, spec, lanes: bool, groups):
-    """The model registered under ``spec.name`` if it is an intact build in the cache ``root``
-    of the same record (description, generator, compiler, flags) holding at least ``groups``
-    (and lane forms if ``lanes``), else None: loading a smaller build would take functions
-    away from the running process."""
+    """``(model, held, held_lanes)``: the model registered under ``spec.name`` if it is an intact build in
+    the cache ``root`` of the same record (description, generator, compiler, flags) holding at
+    least ``groups`` (and lane forms if ``lanes``), else None — loading a smaller build would
+    take functions away from the running process; ``held``: the variant groups of that loaded
+    build of the same record (also when it is not a superset), else (); ``held_lanes``: whether
+    that build has lane forms."""
     from .models import get_model
 
     if spec.name not in _core.list_models():
-        return None
+        return None, (), False
     m = get_model(spec.name)
     entry = Path(m.library).parent if m.library else None
     if entry is None or entry.parents[1] != root:
-        return None
+        return None, (), False
     b = _read_build(entry)
     if not b or _valid(entry, b.get("key")) is None:
-        return None
+        return None, (), False
     _, record = build_key(spec, lanes=lanes, variants=groups)
     rec = b.get("record") or {}
     if not _same_but_content(rec, record):
-        return None
-    if not set(groups) <= set(rec.get("variants", ())) or (lanes and "lanes" not in rec):
-        return None
-    return m
+        return None, (), False
+    held, held_lanes = tuple(rec.get("variants", ())), "lanes" in rec
+    if not set(groups) <= set(held) or (lanes and not held_lanes):
+        return None, held, held_lanes
+    return m, held, held_lanes
 
 
 def _build_entry(spec, key: str, record: dict, root: Path, entry: Path, jobs) -> Path:

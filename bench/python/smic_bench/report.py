@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import scaling, sweep_tax
+from . import bound, scaling, sweep_tax
 
 
 def _f(v, nd=0):
@@ -107,6 +107,7 @@ def markdown(out: dict) -> str:
             L.append(f"* `smic.prepare()` alone for new plant parameters (static equilibrium "
                      f"solved): {pn['cpu_median']:.1f} µs ({pn['cpu_min']:.1f})")
     L += sweep_tax.markdown(out)
+    L += bound.markdown(out)
     # ---- microbenchmarks
     for model, res in out.get("cpp", {}).items():
         ctx = res.get("context", {})
