@@ -27,6 +27,7 @@ from .channels import roles
 from .function_set import FunctionSet, build
 from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
+from .vmath import use_in_scalar_c
 
 #: pinned code-generation options (acados convention); written to the manifest
 CODEGEN_OPTIONS = {"casadi_int": "int", "casadi_real": "double", "with_header": True,
@@ -57,7 +58,8 @@ def _generate_c(directory: Path, stem: str, fns) -> tuple[str, str]:
     tmpdir = directory / ".tmp_cg"
     tmpdir.mkdir(exist_ok=True)
     cg.generate(str(tmpdir) + os.sep)
-    c_text = (tmpdir / (stem + ".c")).read_text()
+    # sin, cos, fmin, fmax: smic_codegen.vmath's, the lane forms' operations
+    c_text = use_in_scalar_c((tmpdir / (stem + ".c")).read_text())
     h_text = (tmpdir / (stem + ".h")).read_text()
     for f in tmpdir.iterdir():
         f.unlink()

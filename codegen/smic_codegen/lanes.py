@@ -34,6 +34,8 @@ from __future__ import annotations
 
 import casadi as ca
 
+from . import vmath
+
 #: lane widths emitted for every stage function (the core picks one per batch)
 WIDTHS = (2, 4, 8)
 
@@ -49,15 +51,18 @@ _UNARY = {ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0}*{0})", ca.OP_TWICE: "(2.*{0})",
 _MASK = {ca.OP_LT: "({0}<{1})", ca.OP_LE: "({0}<={1})", ca.OP_EQ: "({0}=={1})",
          ca.OP_NE: "({0}!={1})", ca.OP_NOT: "({0}==0.)",
          ca.OP_AND: "(({0}!=0.)&({1}!=0.))", ca.OP_OR: "(({0}!=0.)|({1}!=0.))"}
-# per-lane scalar libm calls (the same function the scalar code calls)
-_LIBM1 = {ca.OP_SQRT: "sqrt", ca.OP_SIN: "sin", ca.OP_COS: "cos", ca.OP_TAN: "tan",
+# vector functions of smic_codegen.vmath (the scalar C calls their scalar twins)
+_VEC1 = {ca.OP_SIN: "smic_sin_v{W}", ca.OP_COS: "smic_cos_v{W}", ca.OP_FABS: "smic_fabs_v{W}"}
+_VEC2 = {ca.OP_FMIN: "smic_fmin_v{W}", ca.OP_FMAX: "smic_fmax_v{W}"}
+# per-lane scalar libm calls (the same function the scalar code calls; sqrt and ceil become
+# vector instructions: -fno-math-errno, and both are exact)
+_LIBM1 = {ca.OP_SQRT: "sqrt", ca.OP_TAN: "tan",
           ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_ATAN: "atan", ca.OP_EXP: "exp",
-          ca.OP_LOG: "log", ca.OP_FABS: "fabs", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil",
+          ca.OP_LOG: "log", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil",
           ca.OP_SINH: "sinh", ca.OP_COSH: "cosh", ca.OP_TANH: "tanh", ca.OP_ASINH: "asinh",
           ca.OP_ACOSH: "acosh", ca.OP_ATANH: "atanh", ca.OP_ERF: "erf", ca.OP_SIGN: "smic_sign",
           ca.OP_LOG1P: "log1p", ca.OP_EXPM1: "expm1"}
-_LIBM2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax",
-          ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod", ca.OP_COPYSIGN: "copysign",
+_LIBM2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod", ca.OP_COPYSIGN: "copysign",
           ca.OP_HYPOT: "hypot"}
 
 
@@ -108,6 +113,10 @@ def _body(fn: ca.Function, width: int) -> list[str]:
         elif op == ca.OP_IF_ELSE_ZERO:
             # (c ? y : 0): y where c != 0 (NaN counts as true, as in C), +0.0 elsewhere
             out.append(f"w{o[0]} = SMIC_SELECT(w{i[0]} != 0., w{i[1]});")
+        elif op in _VEC1:
+            out.append(f"w{o[0]} = {_VEC1[op].format(W=width)}(w{i[0]});")
+        elif op in _VEC2:
+            out.append(f"w{o[0]} = {_VEC2[op].format(W=width)}(w{i[0]}, w{i[1]});")
         elif op in _LIBM1:
             out.append(f"SMIC_MAP1(w{o[0]}, {_LIBM1[op]}, w{i[0]});")
         elif op in _LIBM2:
@@ -123,6 +132,8 @@ _PRELUDE = r"""#include <math.h>
 
 #ifndef SMIC_LANES_PRELUDE
 #define SMIC_LANES_PRELUDE
+/* vectors are never passed to a function that is not inlined (smic_codegen.vmath) */
+#pragma GCC diagnostic ignored "-Wpsabi"
 /* lanes as GCC/Clang vectors; loads and stores by memcpy (no alignment assumed) */
 typedef double smic_v2 __attribute__((vector_size(16)));
 typedef double smic_v4 __attribute__((vector_size(32)));
@@ -134,6 +145,7 @@ typedef long long smic_m8 __attribute__((vector_size(64)));
 #define SMIC_STORE(p, v) memcpy((p), &(v), sizeof(v))
 /* CasADi's casadi_sign */
 static inline double smic_sign(double x) { return x < 0 ? -1 : x > 0 ? 1 : x; }
+""" + vmath.vector_constants() + r"""
 #endif
 """
 
@@ -194,6 +206,7 @@ def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
         raise ValueError(f"widths = {list(widths)!r}: expected one or more of {list(WIDTHS)}")
     for width in widths:
         c.append(_WIDTH_MACROS.format(W=width, splat=", ".join(["(c)"] * width)))
+        c.append(vmath.vector_c(width))
         for fn in functions:
             sym = lane_symbol(fn.name(), width)
             nw = fn.sz_w()
