@@ -113,7 +113,8 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
                                hot=True, lanes=True))
         fns.append(GenFunction(nm + "_aux", cse_function(nm + "_aux", ins, [xdot, aux],
                                                          INPUT_NAMES, ["xdot", "aux"]),
-                               what + "; with the recorded channels", hot=True))
+                               what + "; with the recorded channels", hot=True,
+                               lanes=True))  # lane form: the samples of W runs per call
     # compensator initialisation Z_c(0) = -F2^-1 (e_dot(0) + F1 e(0)) so that s_c(0) = 0
     qx, vx, _, _ = _state_parts(d, S.x)
     pe0, Fn0, f_env0, Qc0 = contact(terms, S.E, qx, vx, S.p)

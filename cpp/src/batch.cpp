@@ -193,7 +193,7 @@ void BatchJob::work_lanes() {
     om.reserve(W);
     std::vector<Data*> dp(W);
     std::vector<std::size_t> run_of(W, kNone);
-    std::vector<unsigned char> active(W, 0);
+    std::vector<unsigned char> active(W, 0), want(W, 0);
     for (int l = 0; l < W; ++l) {
       d.push_back(make_data(model_));
       om.emplace_back(channels_, model_.nx);
@@ -261,13 +261,23 @@ void BatchJob::work_lanes() {
         break;
       }
       stepper.step(dp.data(), active.data());
+      // the lanes due for a sample: their aux channels in one lane call, then each lane's checks
+      bool any_sample = false;
+      for (int l = 0; l < W; ++l) {
+        want[l] = active[l] && d[l].status == Status::kOk &&
+                  d[l].nstep % runs_[run_of[l]].options.record_every == 0;
+        any_sample = any_sample || want[l];
+      }
+      const bool aux_ok = !any_sample || stepper.eval_aux(dp.data(), want.data());
       for (int l = 0; l < W; ++l) {
         if (!active[l]) continue;
         Data& dl = d[l];
         const RunOptions& o = runs_[run_of[l]].options;
         const std::int64_t s = dl.nstep;
-        if (dl.status == Status::kOk && s % o.record_every == 0) {
-          if (!sample_state(model_, dl, *sink[l])) {
+        if (want[l]) {
+          if (aux_ok) {
+            take_sample(model_, dl, *sink[l]);
+          } else {
             dl.status = Status::kEvalError;
             dl.fail_step = s;
           }

@@ -52,15 +52,21 @@ Data make_run_data(const Model& model, const RunOptions& opts) {
 }
 
 void eval_reference(const Model& model, Data& d, double t) {
+  eval_reference(model, d, t, d.ref.data(), 1);
+}
+
+void eval_reference(const Model& model, const RunOptions& d, double t, double* out,
+                    int stride) {
   const int m = model.m;
-  double* xd = d.ref.data();
-  double* vd = xd + m;
-  double* ad = xd + 2 * m;
+  // element i of [x_d, x_d_dot, x_d_ddot, F_d] at out[i * stride]
+  auto xd = [&](int r) -> double& { return out[r * stride]; };
+  auto vd = [&](int r) -> double& { return out[(m + r) * stride]; };
+  auto ad = [&](int r) -> double& { return out[(2 * m + r) * stride]; };
   for (int r = 0; r < m; ++r) {
-    xd[r] = d.ref_x0[r] + d.ref_v0[r] * t;
-    vd[r] = d.ref_v0[r];
-    ad[r] = 0.0;
-    xd[3 * m + r] = d.F_d[r];
+    xd(r) = d.ref_x0[r] + d.ref_v0[r] * t;
+    vd(r) = d.ref_v0[r];
+    ad(r) = 0.0;
+    out[(3 * m + r) * stride] = d.F_d[r];
   }
   // quintic smoothstep velocity blends: S = 10u^3 - 15u^4 + 6u^5, its integral Si, slope S'
   for (const Blend& b : d.blends) {
@@ -72,21 +78,24 @@ void eval_reference(const Model& model, Data& d, double t) {
     const double Si = 2.5 * u4 - 3 * u4 * u + u4 * u2;
     const double dS = s < 1.0 ? 30 * u2 - 60 * u3 + 30 * u4 : 0.0;
     if (b.kind == 0) {  // velocity blend
-      xd[b.row] += b.dv * b.T * (Si + (s > 1.0 ? s - 1.0 : 0.0));
-      vd[b.row] += b.dv * S;
-      ad[b.row] += b.dv * dS / b.T;
+      xd(b.row) += b.dv * b.T * (Si + (s > 1.0 ? s - 1.0 : 0.0));
+      vd(b.row) += b.dv * S;
+      ad(b.row) += b.dv * dS / b.T;
     } else {  // position move dx S(u): S' and S'' = 60u - 180u^2 + 120u^3
       const double ddS = s < 1.0 ? 60 * u - 180 * u2 + 120 * u3 : 0.0;
-      xd[b.row] += b.dv * S;
-      vd[b.row] += b.dv * dS / b.T;
-      ad[b.row] += b.dv * ddS / (b.T * b.T);
+      xd(b.row) += b.dv * S;
+      vd(b.row) += b.dv * dS / b.T;
+      ad(b.row) += b.dv * ddS / (b.T * b.T);
     }
   }
 }
 
 void eval_road(const Model& model, Data& d, double t) {
+  eval_road(model, d, t, d.road.data(), 1);
+}
+
+void eval_road(const Model& model, const RunOptions& d, double t, double* out, int stride) {
   const int ny = model.ny;
-  double* u = d.road.data();
   for (int i = 0; i < ny; ++i) {
     double v = 0.0, vd = 0.0, vdd = 0.0;
     if (t >= d.road_t0) {
@@ -99,9 +108,9 @@ void eval_road(const Model& model, Data& d, double t) {
         vdd = -d.road_amp[i] * w * w * std::sin(ph);
       }
     }
-    u[i] = v;
-    u[ny + i] = vd;
-    u[2 * ny + i] = vdd;
+    out[i * stride] = v;
+    out[(ny + i) * stride] = vd;
+    out[(2 * ny + i) * stride] = vdd;
   }
 }
 

@@ -11,16 +11,30 @@
 namespace smic {
 namespace {
 using Vec = Eigen::Map<Eigen::VectorXd>;
-const char* const kStageNames[3] = {"cl_rhs", "cl_rhs_rigid", "cl_rhs_nominal"};
 constexpr int kWidths[] = {2, 4, 8};
+
+// the lane form of generated function fi at `width` in model's table, or -1
+int lane_form(const Model& model, int fi, int width) {
+  if (fi < 0) return -1;
+  return model.find(std::string(model.functions[fi].name) + ".lanes" + std::to_string(width));
+}
+
+// fi's lane form at `width` takes `width` lanes of each of fi's inputs and outputs
+bool lane_shape(const Model& model, int lane, int fi, int width) {
+  const FunctionEntry& f = model.functions[lane];
+  const FunctionEntry& s = model.functions[fi];
+  bool ok = f.n_in == s.n_in && f.n_out == s.n_out;
+  for (int i = 0; ok && i < s.n_in; ++i) ok = f.in_sizes[i] == width * s.in_sizes[i];
+  for (int j = 0; ok && j < s.n_out; ++j) ok = f.out_rows[j] == width * s.out_rows[j];
+  return ok;
+}
 }  // namespace
 
 std::vector<int> lane_widths(const Model& model) {
   std::vector<int> w;
   for (int width : kWidths) {
     bool all = true;
-    for (const char* n : kStageNames)
-      all = all && model.find(std::string(n) + ".lanes" + std::to_string(width)) >= 0;
+    for (int fi : model.f_rhs) all = all && lane_form(model, fi, width) >= 0;
     if (all) w.push_back(width);
   }
   return w;
@@ -47,25 +61,34 @@ int rhs_variant(const Data& d) {
 
 LaneStepper::LaneStepper(const Model& model, int width) : model_(model), width_(width) {
   for (int v = 0; v < 3; ++v) {
-    const std::string name = std::string(kStageNames[v]) + ".lanes" + std::to_string(width);
-    fn_[v] = model.find(name);
     const int scalar = model.f_rhs[v];
-    if (fn_[v] < 0 || scalar < 0)
+    fn_[v] = lane_form(model, scalar, width);
+    const std::string name = scalar < 0 ? "cl_rhs (variant " + std::to_string(v) + ")"
+                                        : std::string(model.functions[scalar].name);
+    if (fn_[v] < 0)
       throw std::invalid_argument("model " + model.name + " has no lane form " + name +
+                                  ".lanes" + std::to_string(width) +
                                   " (lane widths it carries: regenerate or compile it again)");
-    const FunctionEntry& f = model.functions[fn_[v]];
     const FunctionEntry& s = model.functions[scalar];
-    bool ok = f.n_in == 8 && f.n_out == 1 && s.n_in == 8 && f.out_rows[0] == width * model.nx;
-    for (int i = 0; ok && i < 8; ++i) ok = f.in_sizes[i] == width * s.in_sizes[i];
-    if (!ok) throw std::invalid_argument("model " + model.name + ": " + name +
-                                         " does not take " + std::to_string(width) +
-                                         " lanes of " + kStageNames[v] + "'s inputs");
+    if (s.n_in != 8 || s.n_out != 1 || !lane_shape(model, fn_[v], scalar, width))
+      throw std::invalid_argument("model " + model.name + ": " + name + ".lanes" +
+                                  std::to_string(width) + " does not take " +
+                                  std::to_string(width) + " lanes of " + name + "'s inputs");
+    const int aux = model.f_rhs_aux[v];
+    fn_aux_[v] = lane_form(model, aux, width);
+    if (fn_aux_[v] >= 0 && !lane_shape(model, fn_aux_[v], aux, width)) fn_aux_[v] = -1;
   }
+  const std::size_t W = width, nx = model.nx;
   const FunctionEntry& s = model.functions[model.f_rhs[0]];
-  for (int i = 0; i < 8; ++i) in_[i].assign(static_cast<std::size_t>(width) * s.in_sizes[i], 0.0);
-  out_.assign(static_cast<std::size_t>(width) * model.nx, 0.0);
-  t_.assign(width, 0.0);
-  ok_.assign(width, 0);
+  for (int i = 0; i < 8; ++i) in_[i].assign(W * s.in_sizes[i], 0.0);
+  x_.assign(W * nx, 0.0);
+  xs_.assign(W * nx, 0.0);
+  for (auto& k : k_) k.assign(W * nx, 0.0);
+  for (auto& k : hv_) k.assign(W * nx, 0.0);
+  aux_.assign(W * model.naux, 0.0);
+  t_.assign(W, 0.0);
+  h_.assign(W, 0.0);
+  ok_.assign(W, 0);
 }
 
 void LaneStepper::load(int l, const Data& d) {
@@ -78,29 +101,58 @@ void LaneStepper::load(int l, const Data& d) {
   }
 }
 
-bool LaneStepper::stage(Data* const* d, const unsigned char* active, const double* t, Buf x,
-                        Buf k) {
+void LaneStepper::stage_inputs(Data* const* d, const unsigned char* active) {
   const int W = width_;
-  const std::size_t nx = model_.nx;
   for (int l = 0; l < W; ++l) {
     if (!active[l]) continue;  // an idle lane computes on its last inputs; nobody reads it
-    Data& dl = *d[l];
-    eval_reference(model_, dl, t[l]);
-    eval_road(model_, dl, t[l]);
-    const double* xs = (dl.*x).data();
-    for (std::size_t i = 0; i < nx; ++i) in_[0][i * W + l] = xs[i];
-    for (std::size_t i = 0; i < dl.ref.size(); ++i) in_[1][i * W + l] = dl.ref[i];
-    for (std::size_t i = 0; i < dl.road.size(); ++i) in_[2][i * W + l] = dl.road[i];
-    for (std::size_t i = 0; i < dl.hold.size(); ++i) in_[7][i * W + l] = dl.hold[i];
+    eval_reference(model_, *d[l], t_[l], in_[1].data() + l, W);
+    eval_road(model_, *d[l], t_[l], in_[2].data() + l, W);
   }
+}
+
+bool LaneStepper::stage(Data* const* d, const unsigned char* active, bool new_time,
+                        const double* xin, double* kout) {
+  if (new_time) stage_inputs(d, active);
   const double* arg[8];
   for (int i = 0; i < 8; ++i) arg[i] = in_[i].data();
-  double* res[1] = {out_.data()};
-  if (model_.functions[fn_[variant_]].eval(arg, res, nullptr, nullptr, 0) != 0) return false;
+  arg[0] = xin;
+  double* res[1] = {kout};
+  return model_.functions[fn_[variant_]].eval(arg, res, nullptr, nullptr, 0) == 0;
+}
+
+bool LaneStepper::eval_aux(Data* const* d, const unsigned char* want) {
+  const int W = width_, nx = model_.nx, naux = model_.naux;
+  int first = -1;
+  for (int l = 0; l < W && first < 0; ++l)
+    if (want[l]) first = l;
+  if (first < 0) return true;
+  const int v = rhs_variant(*d[first]);
+  if (fn_aux_[v] < 0) {  // no lane form of *_aux: the scalar one per lane (as sample_state)
+    bool ok = true;
+    for (int l = 0; l < W; ++l)
+      if (want[l]) {
+        Data& dl = *d[l];
+        ok = rhs(model_, dl, dl.t, dl.x.data(), dl.k4.data(), dl.aux.data()) && ok;
+      }
+    return ok;
+  }
   for (int l = 0; l < W; ++l) {
-    if (!active[l]) continue;
-    double* kd = (d[l]->*k).data();
-    for (std::size_t i = 0; i < nx; ++i) kd[i] = out_[i * W + l];
+    if (!want[l]) continue;
+    const Data& dl = *d[l];
+    t_[l] = dl.t;
+    for (int i = 0; i < nx; ++i) x_[i * W + l] = dl.x[i];
+    for (std::size_t i = 0; i < dl.hold.size(); ++i) in_[7][i * W + l] = dl.hold[i];
+  }
+  stage_inputs(d, want);
+  const double* arg[8];
+  for (int i = 0; i < 8; ++i) arg[i] = in_[i].data();
+  arg[0] = x_.data();
+  double* res[2] = {k_[3].data(), aux_.data()};
+  if (model_.functions[fn_aux_[v]].eval(arg, res, nullptr, nullptr, 0) != 0) return false;
+  for (int l = 0; l < W; ++l) {
+    if (!want[l]) continue;
+    double* a = d[l]->aux.data();
+    for (int j = 0; j < naux; ++j) a[j] = aux_[j * W + l];
   }
   return true;
 }
@@ -123,6 +175,24 @@ void LaneStepper::step(Data* const* d, const unsigned char* active) {
   if (first < 0) return;
   variant_ = rhs_variant(*d[first]);
   const Integrator integ = d[first]->integrator;
+  // the lanes' state and constants of this step, interleaved; the step factors per element
+  // ([i * W + l]: lane l's 0.5 h, h, h / 6), so each RK combination is one flat loop the
+  // compiler vectorises
+  double *hh = hv_[0].data(), *h1 = hv_[1].data(), *h6 = hv_[2].data();
+  for (int l = 0; l < W; ++l) {
+    if (!on[l]) continue;
+    const Data& dl = *d[l];
+    if (dl.dt != h_[l]) {  // a new run with another dt in this lane
+      h_[l] = dl.dt;
+      for (int i = 0; i < n; ++i) {
+        hh[i * W + l] = 0.5 * dl.dt;
+        h1[i * W + l] = dl.dt;
+        h6[i * W + l] = dl.dt / 6.0;
+      }
+    }
+    for (int i = 0; i < n; ++i) x_[i * W + l] = dl.x[i];
+    for (std::size_t i = 0; i < dl.hold.size(); ++i) in_[7][i * W + l] = dl.hold[i];
+  }
   // a failed lane call fails every lane of it at its step's start time
   auto fail_all = [&] {
     for (int l = 0; l < W; ++l)
@@ -132,60 +202,54 @@ void LaneStepper::step(Data* const* d, const unsigned char* active) {
     for (int l = 0; l < W; ++l)
       if (on[l]) t_[l] = d[l]->t + c * d[l]->dt;
   };
-  // the stage states and updates are `step`'s Eigen expressions, per lane (bitwise the same)
-  auto each = [&](auto&& f) {
-    for (int l = 0; l < W; ++l) {
-      if (!on[l]) continue;
-      Data& dl = *d[l];
-      Vec x(dl.x.data(), n), xs(dl.xs.data(), n);
-      Vec k1(dl.k1.data(), n), k2(dl.k2.data(), n), k3(dl.k3.data(), n), k4(dl.k4.data(), n);
-      f(dl, dl.dt, x, xs, k1, k2, k3, k4);
-    }
+  // `step`'s Eigen expressions element by element, every lane at once (idle lanes compute on
+  // stale values nobody reads): out = a + (c h) b with c h from hv_
+  const std::size_t N = static_cast<std::size_t>(n) * W;
+  auto axpy = [N](double* out, const double* a, const double* c, const double* b) {
+    for (std::size_t j = 0; j < N; ++j) out[j] = a[j] + c[j] * b[j];
   };
+  double *x = x_.data(), *xs = xs_.data();
+  double *k1 = k_[0].data(), *k2 = k_[1].data(), *k3 = k_[2].data(), *k4 = k_[3].data();
   switch (integ) {
     case Integrator::kRK4:
       times(0.0);
-      if (!stage(d, on, t_.data(), &Data::x, &Data::k1)) return fail_all();
-      each([](Data&, double h, Vec& x, Vec& xs, Vec& k1, Vec&, Vec&, Vec&) {
-        xs = x + (0.5 * h) * k1;
-      });
+      if (!stage(d, on, true, x, k1)) return fail_all();
+      axpy(xs, x, hh, k1);
       times(0.5);
-      if (!stage(d, on, t_.data(), &Data::xs, &Data::k2)) return fail_all();
-      each([](Data&, double h, Vec& x, Vec& xs, Vec&, Vec& k2, Vec&, Vec&) {
-        xs = x + (0.5 * h) * k2;
-      });
-      if (!stage(d, on, t_.data(), &Data::xs, &Data::k3)) return fail_all();
-      each([](Data&, double h, Vec& x, Vec& xs, Vec&, Vec&, Vec& k3, Vec&) { xs = x + h * k3; });
+      if (!stage(d, on, true, xs, k2)) return fail_all();
+      axpy(xs, x, hh, k2);
+      if (!stage(d, on, false, xs, k3)) return fail_all();  // the same time: same inputs
+      axpy(xs, x, h1, k3);
       for (int l = 0; l < W; ++l)
         if (on[l]) t_[l] = d[l]->t + d[l]->dt;  // `step` passes t + h
-      if (!stage(d, on, t_.data(), &Data::xs, &Data::k4)) return fail_all();
-      each([](Data&, double h, Vec& x, Vec&, Vec& k1, Vec& k2, Vec& k3, Vec& k4) {
-        x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-      });
+      if (!stage(d, on, true, xs, k4)) return fail_all();
+      // x += (h / 6) * (k1 + 2 k2 + 2 k3 + k4)
+      for (std::size_t j = 0; j < N; ++j)
+        x[j] = x[j] + h6[j] * (((k1[j] + 2.0 * k2[j]) + 2.0 * k3[j]) + k4[j]);
       break;
     case Integrator::kHeun:
       times(0.0);
-      if (!stage(d, on, t_.data(), &Data::x, &Data::k1)) return fail_all();
-      each([](Data&, double h, Vec& x, Vec& xs, Vec& k1, Vec&, Vec&, Vec&) { xs = x + h * k1; });
+      if (!stage(d, on, true, x, k1)) return fail_all();
+      axpy(xs, x, h1, k1);
       for (int l = 0; l < W; ++l)
         if (on[l]) t_[l] = d[l]->t + d[l]->dt;
-      if (!stage(d, on, t_.data(), &Data::xs, &Data::k2)) return fail_all();
-      each([](Data&, double h, Vec& x, Vec&, Vec& k1, Vec& k2, Vec&, Vec&) {
-        x += (0.5 * h) * (k1 + k2);
-      });
+      if (!stage(d, on, true, xs, k2)) return fail_all();
+      // x += (0.5 h) * (k1 + k2)
+      for (std::size_t j = 0; j < N; ++j) x[j] = x[j] + hh[j] * (k1[j] + k2[j]);
       break;
     case Integrator::kSemiImplicitEuler: {
       times(0.0);
-      if (!stage(d, on, t_.data(), &Data::x, &Data::k1)) return fail_all();
+      if (!stage(d, on, true, x, k1)) return fail_all();
       const int nq = model_.nq;
-      for (int l = 0; l < W; ++l) {
+      for (int l = 0; l < W; ++l) {  // per lane in its Data, as `step`
         if (!on[l]) continue;
         Data& dl = *d[l];
-        const double h = dl.dt;
-        Vec x(dl.x.data(), n), k1(dl.k1.data(), n), k2(dl.k2.data(), n);
-        x.tail(n - nq) += h * k1.tail(n - nq);
+        const double hl = dl.dt;
+        for (int i = 0; i < n; ++i) dl.k1[i] = k1[i * W + l];
+        Vec xl(dl.x.data(), n), k1l(dl.k1.data(), n), k2l(dl.k2.data(), n);
+        xl.tail(n - nq) += hl * k1l.tail(n - nq);
         if (model_.velocity_is_qdot) {
-          x.head(nq) += h * x.segment(nq, model_.nv);
+          xl.head(nq) += hl * xl.segment(nq, model_.nv);
         } else {  // q' = S(q) v with the generated qdot, as in `step`
           const FunctionEntry& f = model_.functions[model_.f_qdot];
           const double** arg = dl.arg.data();
@@ -198,14 +262,20 @@ void LaneStepper::step(Data* const* d, const unsigned char* active) {
             on[l] = 0;
             continue;
           }
-          x.head(nq) += h * k2.head(nq);
+          xl.head(nq) += hl * k2l.head(nq);
         }
       }
-      break;
+      for (int l = 0; l < W; ++l)
+        if (on[l]) end_step(model_, *d[l]);
+      return;
     }
   }
-  for (int l = 0; l < W; ++l)
-    if (on[l]) end_step(model_, *d[l]);
+  for (int l = 0; l < W; ++l) {
+    if (!on[l]) continue;
+    double* xl = d[l]->x.data();
+    for (int i = 0; i < n; ++i) xl[i] = x[i * W + l];
+    end_step(model_, *d[l]);
+  }
 }
 
 }  // namespace smic

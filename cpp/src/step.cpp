@@ -219,6 +219,11 @@ bool sample_state(const Model& model, Data& d, SampleSink& sink) {
     return true;
   }
   if (!rhs(model, d, d.t, d.x.data(), d.k4.data(), d.aux.data())) return false;
+  take_sample(model, d, sink);
+  return true;
+}
+
+void take_sample(const Model& model, Data& d, SampleSink& sink) {
   // a finite state can still give a non-finite output (e.g. energy of a huge state)
   for (int j = 0; j < model.naux; ++j) {
     if (!std::isfinite(d.aux[j])) {
@@ -227,7 +232,7 @@ bool sample_state(const Model& model, Data& d, SampleSink& sink) {
       d.fail_time = d.t;
       d.fail_index = model.nx + j;
       d.fail_value = d.aux[j];
-      return true;  // not an evaluation error: the caller stops on the status
+      return;  // not an evaluation error: the caller stops on the status
     }
   }
   // the damped pseudo-inverse delivers only r = s^2 / (s^2 + k_m) of the commanded task motion
@@ -243,11 +248,10 @@ bool sample_state(const Model& model, Data& d, SampleSink& sink) {
       d.fail_time = d.t;
       d.fail_index = model.nx + model.aux_sigma_min;
       d.fail_value = s;
-      return true;
+      return;
     }
   }
   sink(d.t, d.x.data(), d.aux.data());
-  return true;
 }
 
 std::int64_t run(const Model& model, Data& d, std::int64_t nsteps, int sample_every,

@@ -65,5 +65,9 @@ Data make_run_data(const Model& model, const RunOptions& opts);
 void eval_reference(const Model& model, Data& data, double t);
 /// Evaluate u_r, u_r_dot, u_r_ddot at time t into `data.road`.
 void eval_road(const Model& model, Data& data, double t);
+/// The same into out[i * stride] (the lane stepper: stride W into its interleaved inputs).
+void eval_reference(const Model& model, const RunOptions& opts, double t, double* out,
+                    int stride);
+void eval_road(const Model& model, const RunOptions& opts, double t, double* out, int stride);
 
 }  // namespace smic

@@ -1,11 +1,16 @@
 // smic: the lane stepper — W runs advanced in lockstep, each right-hand-side stage ONE call of
 // the generated lane form (codegen/smic_codegen/lanes.py) that evaluates all W runs at once.
 //
-// Everything else of a step is the scalar code of step.cpp, per lane: the references and the
-// road (eval_reference / eval_road), the zero-order hold (begin_step), the RK stage states and
-// the update (the same Eigen expressions as `step`), the state check (end_step) and the
-// sampling (sample_state).  The lane form performs the scalar function's operations in the
-// same order, so a lane run equals the scalar run bit for bit (tests/test_lanes.py).
+// The lane forms are the model's closed-loop functions (Model::f_rhs, f_rhs_aux) under the name
+// "<name>.lanes<W>": the stage functions are required for a width, the *_aux forms (the
+// sampling) are used when present.  During a step the state, the stage states and the stage
+// derivatives live lane-interleaved ([k * W + l], structure of arrays) in the stepper, and
+// the RK stage combinations are `step`'s expressions element by element (the same operations
+// in the same order, vectorised across lanes); per lane remain the references and the road
+// (eval_reference / eval_road, once per distinct stage time), the zero-order hold
+// (begin_step), the state check (end_step) and the sample checks (take_sample).  The lane
+// form performs the scalar function's operations in the same order, so a lane run equals the
+// scalar run bit for bit (tests/test_lanes.py).
 #pragma once
 
 #include <vector>
@@ -43,17 +48,28 @@ class LaneStepper {
   /// whether its step failed (as after `step`).  No heap allocation.
   void step(Data* const* d, const unsigned char* active);
 
+  /// The aux channels of every lane l with want[l] != 0 at its current (t, x) into d[l]->aux
+  /// (one lane call; the scalar *_aux per lane if the model has no lane form of it).  Returns
+  /// false for the lanes' evaluation error (then every wanted lane failed).
+  bool eval_aux(Data* const* d, const unsigned char* want);
+
  private:
-  using Buf = std::vector<double> Data::*;
-  // one stage: lane l evaluates the closed loop at (t[l], (d[l]->*x)) into d[l]->*k
-  bool stage(Data* const* d, const unsigned char* active, const double* t, Buf x, Buf k);
+  // one stage at lane times t (new_time: evaluate the references and the road at t) from the
+  // interleaved state xin into the interleaved derivative kout
+  bool stage(Data* const* d, const unsigned char* active, bool new_time, const double* xin,
+             double* kout);
+  // the per-lane inputs of a stage at t_[l]: references, road
+  void stage_inputs(Data* const* d, const unsigned char* active);
 
   const Model& model_;
   int width_;
-  int fn_[3] = {-1, -1, -1};  // lane forms of cl_rhs, cl_rhs_rigid, cl_rhs_nominal
-  std::vector<double> in_[8];  // lane-interleaved inputs [k * W + l]
-  std::vector<double> out_;    // lane-interleaved xdot
-  std::vector<double> t_;      // per-lane stage times
+  int fn_[3] = {-1, -1, -1};      // lane forms of f_rhs[v]
+  int fn_aux_[3] = {-1, -1, -1};  // lane forms of f_rhs_aux[v] (-1: scalar sampling)
+  std::vector<double> in_[8];     // lane-interleaved inputs [k * W + l]
+  std::vector<double> x_, xs_, k_[4];  // interleaved state, stage state, stage derivatives
+  std::vector<double> hv_[3];     // interleaved 0.5 h, h, h / 6 of each lane's step
+  std::vector<double> aux_;       // interleaved aux channels
+  std::vector<double> t_, h_;     // per-lane stage times and steps
   std::vector<unsigned char> ok_;
   int variant_ = 0;
 };

@@ -44,6 +44,9 @@ class SampleSink {
 /// channels (finite, DLS ratio), sets the failure status if they fail (then nothing reaches the
 /// sink), else hands [x, aux] to `sink`.  Returns false on an evaluation error.
 bool sample_state(const Model& model, Data& data, SampleSink& sink);
+/// The second half of `sample_state` after the aux evaluation (data.aux holds the channels at
+/// data.t): the aux checks, then the sink.  The lane stepper evaluates aux for W runs at once.
+void take_sample(const Model& model, Data& data, SampleSink& sink);
 
 /// THE run loop (single runs and batches): `nsteps` steps of `step`, sampling [x, aux] at t = 0
 /// and every `sample_every` steps into `sink`.  Stops at the first failure (the failing state
