@@ -18,15 +18,17 @@ string(REPLACE "\n" ";" SMIC_MODELS "${_models}")
 set(SMIC_MODELS "${SMIC_MODELS}" CACHE INTERNAL "registered models")
 message(STATUS "smic: models ${SMIC_MODELS}")
 
-# The lane forms of the stage functions (codegen/smic_codegen/lanes.py; smic.sweep(lanes=...)):
+# The lane forms of the closed-loop functions (codegen/smic_codegen/lanes.py; smic.sweep(lanes=...)):
 # off by default, they triple the generated C of the built-ins (three clones per width) and the
 # package build time.  pip install . -Ccmake.define.SMIC_LANES=ON (bench/README.md).
 option(SMIC_LANES "Generate and compile the built-ins' lane forms (sweeps, bench)" OFF)
+# the widths (comma-separated; the sanitizer test build takes 2 alone: one body, no clones)
+set(SMIC_LANE_WIDTHS "2,4,8" CACHE STRING "Lane widths of the built-ins' lane forms (SMIC_LANES)")
 set(_lanes_arg "")
 if(SMIC_LANES)
-  set(_lanes_arg "--lanes")
+  set(_lanes_arg "--lanes" "--lane-widths" "${SMIC_LANE_WIDTHS}")
 endif()
-message(STATUS "smic: lane forms of the built-ins ${SMIC_LANES}")
+message(STATUS "smic: lane forms of the built-ins ${SMIC_LANES} (widths ${SMIC_LANE_WIDTHS})")
 
 file(GLOB_RECURSE _codegen_py CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/smic_codegen/*.py")
 set(_hot "")
@@ -39,8 +41,11 @@ foreach(m IN LISTS SMIC_MODELS)
   list(APPEND _terms "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c")
   list(APPEND _entries "${SMIC_GEN_DIR}/${m}/smic_${m}_entry.c")
   if(SMIC_LANES)
-    list(APPEND _lanes "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c")
-    list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_lanes.h")
+    foreach(half IN ITEMS a b)  # emit.lanes_stems
+      list(APPEND _lanes "${SMIC_GEN_DIR}/${m}/smic_${m}_${half}_lanes.c")
+      list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_${half}_lanes.c"
+           "${SMIC_GEN_DIR}/${m}/smic_${m}_${half}_lanes.h")
+    endforeach()
   endif()
   list(APPEND _outputs "${SMIC_GEN_DIR}/${m}/smic_${m}_hot.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.c"
        "${SMIC_GEN_DIR}/${m}/smic_${m}_terms.c" "${SMIC_GEN_DIR}/${m}/smic_${m}_hot2.h"

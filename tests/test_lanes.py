@@ -99,6 +99,11 @@ def test_model2_lanes_equal_single_runs_bitwise():
 def test_user_model_lanes_equal_single_runs_bitwise(arm3_lanes):
     width = int(_core.native_lane_width())
     assert list(_core.get_model(arm3_lanes.name).lane_widths) == [width]
+    # every closed-loop function has its lane form: the stages and the samples (*_aux)
+    lanes = arm3_lanes.manifest["lanes"]
+    assert lanes["widths"] == [width]
+    assert sorted(lanes["functions"]) == sorted(
+        f["name"] for f in arm3_lanes.manifest["functions"] if f["name"].startswith("cl_rhs"))
     base = smic.load_config(EXAMPLES / "arm3_wall.toml").replace({"sim.record_every": 4})
     points = [{"sim.t_final": 0.01}, {"sim.t_final": 0.2, "sim.dt": 0.02},  # too coarse: fails
               {"sim.t_final": 0.04, "sim.integrator": "heun"}, {"sim.t_final": 0.02},

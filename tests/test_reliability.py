@@ -645,9 +645,10 @@ SANITIZER_ENV = {"ASAN_OPTIONS": "halt_on_error=1:detect_leaks=1:exitcode=90",
 
 @pytest.fixture(scope="module")
 def asan_build(tmp_path_factory):
-    """A separate CMake build of the tree with SMIC_BUILD_TESTS=ON and
+    """A separate CMake build of the tree with SMIC_BUILD_TESTS=ON,
     SMIC_SANITIZE=address,undefined (-O1 -g; the generated code at -O0, see
-    cmake/Sanitizers.cmake), configured with this Python (casadi, pybind11, cmeel-eigen)."""
+    cmake/Sanitizers.cmake) and the lane forms at width 2, configured with this Python
+    (casadi, pybind11, cmeel-eigen)."""
     cmake = _tool("cmake")
     cc, cxx = _compilers()
     if not cmake:
@@ -663,6 +664,8 @@ def asan_build(tmp_path_factory):
             "-DSKBUILD_PROJECT_NAME=smic", f"-DSKBUILD_PROJECT_VERSION={smic.__version__}",
             "-DCMAKE_BUILD_TYPE=Debug", "-DCMAKE_C_FLAGS_DEBUG=-O1 -g",
             "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g", "-DSMIC_BUILD_TESTS=ON",
+            # the lane stepper too: the built-ins' lane forms at width 2 (one body, no clones)
+            "-DSMIC_LANES=ON", "-DSMIC_LANE_WIDTHS=2",
             "-DSMIC_SANITIZE=address,undefined", f"-DCMAKE_C_COMPILER={cc}",
             f"-DCMAKE_CXX_COMPILER={cxx}"]
     if ninja:
@@ -704,6 +707,8 @@ def test_cpp_tests_clean_under_asan_and_ubsan(asan_build):
     for c in cases:
         assert f"ok   {c} step_allocates_nothing" in p.stdout
         assert f"ok   {c} simulate_allocates_nothing" in p.stdout
+        assert f"ok   {c} lanes_allocate_nothing_and_equal_step" in p.stdout
+    assert "no lane forms in this build" not in p.stdout  # the lanes were exercised
 
 
 _ASAN_PY = """

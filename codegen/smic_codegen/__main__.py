@@ -16,6 +16,9 @@ def main(argv=None) -> int:
     ap.add_argument("--models", nargs="*", default=["all"], help="model names (default: all)")
     ap.add_argument("--lanes", action="store_true",
                     help="also the lane forms of the stage functions (cmake -DSMIC_LANES=ON)")
+    ap.add_argument("--lane-widths", default=None,
+                    help="with --lanes: comma-separated widths (default: all of "
+                         "smic_codegen.lanes.WIDTHS; cmake -DSMIC_LANE_WIDTHS=...)")
     ap.add_argument("--list", action="store_true", help="print the registered models and exit")
     ap.add_argument("--print-sources", action="store_true",
                     help="print the generated C sources, one per line (for CMake)")
@@ -29,7 +32,13 @@ def main(argv=None) -> int:
     if unknown:
         ap.error(f"unknown model(s) {unknown}; registered: {sorted(MODELS)}")
     t0 = time.perf_counter()
-    sources = generate(a.out, a.models, lanes=a.lanes)
+    widths = None
+    if a.lane_widths:
+        try:
+            widths = tuple(int(w) for w in a.lane_widths.split(","))
+        except ValueError:
+            ap.error(f"--lane-widths {a.lane_widths!r}: expected comma-separated integers")
+    sources = generate(a.out, a.models, lanes=a.lanes, widths=widths)
     if a.print_sources:
         print("\n".join(str(s) for s in sources))
     else:

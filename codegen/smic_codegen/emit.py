@@ -191,7 +191,8 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     """
     lines = [banner.rstrip("\n"), f'#include "{ABI_HEADER}"',
              *[f'#include "{stem}.h"' for stem in source_stems(name)],
-             *([f'#include "{lanes_stem(name)}.h"'] if manifest["lanes"]["widths"] else []), ""]
+             *([f'#include "{stem}.h"' for stem in lanes_stems(name)]
+               if manifest["lanes"]["widths"] else []), ""]
     rows = []
     for f in manifest["functions"]:
         sym = f["symbol"]
@@ -244,9 +245,18 @@ def entry_c(name: str, manifest: dict, banner: str) -> str:
     return "\n".join(lines)
 
 
-def lanes_stem(name: str) -> str:
-    """Stem of the lane-form C file of model ``name`` (compiled with ``-ffp-contract=off``)."""
-    return f"smic_{name}_lanes"
+def lanes_stems(name: str) -> tuple[str, str]:
+    """Stems of the two lane-form C files of model ``name`` (halves by instruction count, so
+    two cores compile them; each ends in ``_lanes``: compiled with ``-ffp-contract=off``)."""
+    return f"smic_{name}_a_lanes", f"smic_{name}_b_lanes"
+
+
+def _halves(fns):
+    """``fns`` in two lists of about equal instruction count (greedy, largest first)."""
+    halves = ([], [])
+    for f in sorted(fns, key=lambda f: -f.n_instructions()):
+        min(halves, key=lambda h: sum(g.n_instructions() for g in h)).append(f)
+    return halves
 
 
 def source_stems(name: str) -> tuple[str, str, str]:
@@ -294,9 +304,7 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> Gene
     # The hot functions are most of the compile time: two files balanced by instruction count
     # (greedy, largest first) keep both cores busy.  Each function's code does not depend on
     # which file it is in, so results do not either.
-    halves = ([], [])
-    for f in sorted(hot, key=lambda f: -f.n_instructions()):
-        min(halves, key=lambda h: sum(g.n_instructions() for g in h)).append(f)
+    halves = _halves(hot)
     texts = {}
     hot_stem, hot2_stem, terms_stem = source_stems(name)
     for stem, fns in ((hot_stem, halves[0]), (hot2_stem, halves[1]), (terms_stem, rest)):
@@ -310,8 +318,9 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> Gene
     manifest["lanes"] = lanes_manifest(fs, lanes)
     if lanes:  # from the very Function objects the scalar C was generated from
         lane_fns = set(manifest["lanes"]["functions"])
-        texts[lanes_stem(name)] = lane_c([f for f in hot if f.name()[len(prefix):] in lane_fns],
-                                         widths=lanes, clones=clones)
+        for stem, fns in zip(lanes_stems(name), _halves(
+                [f for f in hot if f.name()[len(prefix):] in lane_fns])):
+            texts[stem] = lane_c(fns, widths=lanes, clones=clones)
     banner = (f"/* smic generated code for model '{name}' (codegen {__version__}, "
               f"CasADi {ca.__version__}, hash {manifest['content_hash'][:16]}). "
               "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
@@ -327,11 +336,11 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True) -> Gene
     return GeneratedModel(name, mdir, sources, manifest)
 
 
-def generate(out: str | Path, models=None, lanes: bool = False) -> list[Path]:
+def generate(out: str | Path, models=None, lanes: bool = False, widths=None) -> list[Path]:
     """Generate all (or the named) built-in models into ``out``; return the written C sources.
 
-    ``lanes``: also their lane forms at every width of :data:`smic_codegen.lanes.WIDTHS`, with
-    load-time clones (``cmake -DSMIC_LANES=ON``).
+    ``lanes``: also their lane forms at every width of :data:`smic_codegen.lanes.WIDTHS` (or of
+    ``widths``), with load-time clones (``cmake -DSMIC_LANES=ON``).
 
     Besides the per-model files, writes ``out/registry_table.inc``: the list of the built-ins'
     entry functions that ``cpp/src/registry.cpp`` includes.
@@ -341,7 +350,7 @@ def generate(out: str | Path, models=None, lanes: bool = False) -> list[Path]:
     names = list(MODELS) if not models or models == ["all"] else list(models)
     sources, decls, table = [], [], []
     for name in names:
-        g = generate_model(get(name), out, lanes=WIDTHS if lanes else ())
+        g = generate_model(get(name), out, lanes=(widths or WIDTHS) if lanes else ())
         sources += g.sources
         decls.append(f"const smic_model_entry* smic_{name}_model_entry(void);")
         table.append(f"  &smic_{name}_model_entry,")

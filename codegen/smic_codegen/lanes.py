@@ -10,8 +10,11 @@ Bit-for-bit equality with the scalar code is by construction:
 * ``+ - * /``, negation, ``sqrt`` and the comparisons are IEEE-exact element-wise, as in the
   scalar C (no FMA contraction: the lane file is compiled with ``-ffp-contract=off``, and the
   scalar code at the default ``-march`` has no FMA to contract to);
-* every libm function (``sin``, ``cos``, ``fmin``, ``atan2``, ...) is called **per lane** with the
-  scalar libm, the same function the scalar code calls; there is one implementation;
+* ``sin``, ``cos``, ``fmin``, ``fmax`` and ``fabs`` are :mod:`smic_codegen.vmath`'s vector
+  functions, the same operations as the scalar C's (which calls vmath's scalar twins: one
+  template for both); ``sqrt`` and ``ceil`` are exact either way; every other libm function
+  (``atan2``, ``exp``, ...) is called **per lane** with the scalar libm, the same function the
+  scalar code calls;
 * the boolean operations return exactly 1.0 / 0.0 and ``if_else_zero`` exactly ``+0.0``, as the
   scalar ``(x<y)`` and ``(c?y:0)`` do.
 
@@ -21,6 +24,9 @@ result pointer may be NULL (the core always passes all of them), so there are no
 The functions keep CasADi's calling convention (``int f(const double** arg, double** res,
 int* iw, double* w, int mem)``, returning 0) and need no work vectors: every work variable is
 a local the compiler keeps in registers where it can.
+
+Which functions: those flagged ``lanes`` in the function set (``closed_loop.py``: every stage
+function and its ``*_aux`` twin); the core finds them by name, ``<name>.lanes<W>``.
 
 Targets: the built-ins (``cmake -DSMIC_LANES=ON``) carry every width of ``WIDTHS``, the wider
 ones with ``target_clones`` so that one object holds an AVX-512, an AVX2 and a portable (SSE2)

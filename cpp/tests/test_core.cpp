@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "smic/data.hpp"
+#include "smic/lanes.hpp"
 #include "smic/model.hpp"
 #include "smic/step.hpp"
 
@@ -518,6 +519,116 @@ void test_bad_sizes_throw(const smic::Model& model, const Case& c) {
   }
 }
 
+// a sink that keeps the last sample (the lane test compares it with the scalar run's)
+class LastSample final : public smic::SampleSink {
+ public:
+  explicit LastSample(const smic::Model& model) : row(model.nchan()) {}
+  void operator()(double t_, const double* x, const double* aux) override {
+    const std::size_t nx = row.size() - static_cast<std::size_t>(naux);
+    std::memcpy(row.data(), x, nx * sizeof(double));
+    std::memcpy(row.data() + nx, aux, naux * sizeof(double));
+    t = t_;
+    ++n;
+  }
+  std::vector<double> row;
+  int naux = 0;
+  double t = -1.0;
+  long n = 0;
+};
+
+// The lane stepper (cpp/src/lanes.cpp) for every lane width the model carries (a build with
+// SMIC_LANES=ON): W lanes of the case with different dt, one lane idle for the second half;
+// stepping and sampling (eval_aux + take_sample) allocate nothing, and every lane's state and
+// last sample equal the scalar `step` / `sample_state` of the same run bit for bit, for each
+// integrator x control mode x plant variant.  Prints "no lane forms" and checks nothing else
+// when the build has none (the default build).
+void test_lanes_allocate_nothing_and_equal_step(const smic::Model& model, const Case& c) {
+  const std::vector<int> widths = smic::lane_widths(model);
+  if (widths.empty()) {
+    std::printf("     (%s: no lane forms in this build)\n", model.name.c_str());
+    return;
+  }
+  const char* integ[] = {"rk4", "heun", "semi_implicit_euler"};
+  const char* ctrl[] = {"continuous", "zero_order_hold", "fixed"};
+  const int nsteps = 120, every = 5;
+  for (int W : widths)
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k)
+        for (int variant = 0; variant < 3; ++variant) {
+          smic::LaneStepper stepper(model, W);
+          std::vector<smic::Data> d, ref;
+          std::vector<LastSample> sink, ref_sink;
+          for (int l = 0; l < W; ++l) {
+            Case cc = c;
+            cc.opts.integrator = static_cast<smic::Integrator>(i);
+            cc.opts.control = static_cast<smic::ControlMode>(k);
+            cc.opts.hold_every = k == 1 ? 5 : 1;
+            cc.opts.plant = variant == 2 ? smic::PlantVariant::kRigid
+                                         : smic::PlantVariant::kFlexible;
+            cc.opts.nominal = variant == 1;
+            cc.opts.dt = c.opts.dt * (1.0 + 0.25 * l);  // each lane its own step
+            d.push_back(make_case_data(model, cc));
+            ref.push_back(make_case_data(model, cc));
+            sink.emplace_back(model);
+            ref_sink.emplace_back(model);
+            sink.back().naux = ref_sink.back().naux = model.naux;
+          }
+          std::vector<smic::Data*> dp(W);
+          for (int l = 0; l < W; ++l) {
+            dp[l] = &d[l];
+            stepper.load(l, d[l]);
+          }
+          std::vector<unsigned char> active(W, 1), want(W, 0);
+          long steps[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+          AllocCounter count;
+          for (int s = 1; s <= nsteps; ++s) {
+            if (s == nsteps / 2) active[W - 1] = 0;  // an idle lane: the others go on
+            stepper.step(dp.data(), active.data());
+            bool any = false;
+            for (int l = 0; l < W; ++l) {
+              if (!active[l]) continue;
+              ++steps[l];
+              if (d[l].status != smic::Status::kOk) active[l] = 0;  // failed: stops here
+              want[l] = active[l] && s % every == 0;
+              any = any || want[l];
+            }
+            if (any && stepper.eval_aux(dp.data(), want.data()))
+              for (int l = 0; l < W; ++l)
+                if (want[l]) {
+                  smic::take_sample(model, d[l], sink[l]);
+                  if (d[l].status != smic::Status::kOk) active[l] = 0;
+                }
+          }
+          count.stop();
+          const char* vname = variant == 0 ? "general" : variant == 1 ? "nominal" : "rigid";
+          CHECK(count.news() == 0 && count.heap() == 0,
+                "W=%d %s/%s/%s: %ld operator new, %ld heap allocations", W, integ[i], ctrl[k],
+                vname, count.news(), count.heap());
+          for (int l = 0; l < W; ++l) {  // the scalar run of the same lane
+            smic::Data& r = ref[l];
+            for (long s = 1; s <= steps[l]; ++s) {
+              if (smic::step(model, r) != smic::Status::kOk) break;
+              if (s % every == 0) smic::sample_state(model, r, ref_sink[l]);
+              if (r.status != smic::Status::kOk) break;
+            }
+            CHECK(r.nstep == d[l].nstep && r.status == d[l].status,
+                  "W=%d %s/%s/%s lane %d: step %lld status %s, scalar %lld %s", W, integ[i],
+                  ctrl[k], vname, l, static_cast<long long>(d[l].nstep),
+                  smic::to_string(d[l].status), static_cast<long long>(r.nstep),
+                  smic::to_string(r.status));
+            CHECK(same_bits(r.x, d[l].x), "W=%d %s/%s/%s lane %d: state differs from step", W,
+                  integ[i], ctrl[k], vname, l);
+            CHECK(same_bits(ref_sink[l].row, sink[l].row) && ref_sink[l].n == sink[l].n &&
+                      ref_sink[l].t == sink[l].t,
+                  "W=%d %s/%s/%s lane %d: samples differ from sample_state", W, integ[i],
+                  ctrl[k], vname, l);
+          }
+          if (variant != 2)  // the rigid plant starts off its equilibrium (may diverge)
+            CHECK(sink[0].n == nsteps / every, "W=%d %s/%s/%s: %ld samples", W, integ[i],
+                  ctrl[k], vname, sink[0].n);
+        }
+}
+
 struct Group {
   const char* name;
   void (*fn)(const smic::Model&, const Case&);
@@ -531,6 +642,7 @@ const Group kGroups[] = {
     {"failure_is_reported", test_failure_is_reported},
     {"ill_conditioned_is_reported", test_ill_conditioned_is_reported},
     {"bad_sizes_throw", test_bad_sizes_throw},
+    {"lanes_allocate_nothing_and_equal_step", test_lanes_allocate_nothing_and_equal_step},
 };
 }  // namespace
 

@@ -45,10 +45,19 @@ def _rows(report):
     return [row for sec in report["sections"] for row in sec["rows"]]
 
 
-def _same(a, b):
+# Rows whose measured value is a round-off quantity: the drift of an identity that holds
+# exactly (M2-9a, ~1e-14 rad) and a central-difference residual (M2-9b, ~1e-6 m/s, of positions
+# differenced over 2 h: a last-bit change of the trajectory moves it by ~1e-14).  A round-off
+# change of the trajectories (e.g. smic_codegen.vmath's sin/cos, < 1 ulp from the libm's)
+# moves them by up to 6e-14 absolute; compared to 1e-13 absolute, far below their limits.
+ROUNDOFF_ATOL = {"M2-9a": 1e-13, "M2-9b": 1e-13}
+
+
+def _same(a, b, row_id=""):
     if a is None or b is None:
         return a is b
-    return a == b or math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-15)
+    return a == b or math.isclose(a, b, rel_tol=1e-9,
+                                  abs_tol=ROUNDOFF_ATOL.get(row_id, 1e-15))
 
 
 def test_same_ids_in_the_same_order(report):
@@ -62,7 +71,8 @@ def test_same_row(report, i):
     assert got["limit"] == want["limit"], (got["limit"], want["limit"])
     assert got["hard"] == want["hard"]
     assert got["passed"] == want["passed"]
-    assert _same(got["measured"], want["measured"]), (got["measured"], want["measured"])
+    assert _same(got["measured"], want["measured"], want["id"]), (got["measured"],
+                                                                   want["measured"])
 
 
 def test_a_changed_limit_is_caught():

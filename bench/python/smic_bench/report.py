@@ -129,4 +129,7 @@ def markdown(out: dict) -> str:
           "(`smic::BatchJob`, metrics and trajectories off) with T pool threads; wall-clock time "
           "per run-step, job setup included. Sweep throughput from Python (config translation "
           "per run, thread scaling) is `bench/python/bench_sweep.py` (issue 5).", ""]
+    from . import lanes
+
+    L += lanes.markdown(out)
     return "\n".join(L)

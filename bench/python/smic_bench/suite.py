@@ -16,7 +16,7 @@ import numpy as np
 
 import smic
 
-from . import BENCH, ROOT, cppbench, machine
+from . import BENCH, ROOT, cppbench, lanes, machine
 from .timing import measure, paired
 
 #: issue 6's targets on this machine (ratios from one run; absolute ns as orientation)
@@ -319,6 +319,7 @@ def evaluate_targets(out) -> list:
                      "value": f"{over:.1f} us", "met": over < t["simulate_overhead_us"],
                      "evidence": f"1-step simulate() {sc['cpu_median']:.1f} us median CPU minus "
                                  f"one RK4 step"})
+    rows += lanes.target_rows(out)
     return rows
 
 
@@ -333,6 +334,7 @@ def run_all(s: Settings, command: str = "") -> dict:
         run_cpp(s, out)
     run_smic_python(s, out)
     run_peers(s, out)
+    lanes.run(s, out)
     out["machine"]["load_avg_end"] = machine.load()
     out["targets"] = evaluate_targets(out)
     return out
