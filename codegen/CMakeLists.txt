@@ -75,7 +75,7 @@ set_source_files_properties(${_hot} ${_terms} ${_entries} PROPERTIES COMPILE_OPT
 # the lane forms (codegen/smic_codegen/lanes.py): the same flags, and no a*b+c contraction in
 # their AVX-512 / AVX2 clones, so they perform exactly the scalar code's operations
 if(SMIC_LANES)
-  set_source_files_properties(${_lanes} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno;-ffp-contract=off")
+  set_source_files_properties(${_lanes} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno;-ffp-contract=off;-Wno-psabi")
 endif()
 # each model directory holds its headers; the ABI header is shared with the core
 set(_gen_dirs "")

@@ -2,12 +2,14 @@
 
 A lane run equals ``smic.simulate`` of the same config bit for bit — built-in and user models,
 lanes whose runs fail or end at different steps (so a lane takes the next run while the others
-go on), mixed integrators (runs grouped per lane form) and the zero-order hold.  The lane forms
+go on), mixed integrators (runs grouped per lane form) and the zero-order hold; the samples
+(the ``*_aux`` lane forms) included.  The lane forms
 are off by default (the package build, ``smic.compile_model``); CI builds them for the small
 user model arm3 (``compile_model(spec, lanes=True)``: this CPU's native width), and the
 built-ins' tests run only in a build with ``-Ccmake.define.SMIC_LANES=ON``.  The emitter itself
-is checked operation by operation, at every width, against CasADi's scalar C, and a mutated
-emitter is shown to fail that check.  Cost: about 25 s (the arm3 lane build, two small C
+is checked operation by operation, at every width, against CasADi's scalar C as smic emits it
+(with smic_codegen.vmath's sin, cos, fmin, fmax), and a mutated emitter is shown to fail that
+check.  Cost: about 25 s (the arm3 lane build, two small C
 compiles, short runs).
 """
 

@@ -138,8 +138,6 @@ _PRELUDE = r"""#include <math.h>
 
 #ifndef SMIC_LANES_PRELUDE
 #define SMIC_LANES_PRELUDE
-/* vectors are never passed to a function that is not inlined (smic_codegen.vmath) */
-#pragma GCC diagnostic ignored "-Wpsabi"
 /* lanes as GCC/Clang vectors; loads and stores by memcpy (no alignment assumed) */
 typedef double smic_v2 __attribute__((vector_size(16)));
 typedef double smic_v4 __attribute__((vector_size(32)));

@@ -89,6 +89,8 @@ LaneStepper::LaneStepper(const Model& model, int width) : model_(model), width_(
   t_.assign(W, 0.0);
   h_.assign(W, 0.0);
   ok_.assign(W, 0);
+  const_ref_.assign(W, 0);
+  const_road_.assign(W, 0);
 }
 
 void LaneStepper::load(int l, const Data& d) {
@@ -99,14 +101,22 @@ void LaneStepper::load(int l, const Data& d) {
     const std::size_t n = dst.size() / W;
     for (std::size_t k = 0; k < n; ++k) dst[k * W + l] = (*src[j])[k];
   }
+  // inputs that do not depend on t are evaluated once per run: no road (zeros), and a reference
+  // without blends and without velocity (x0 + (+-0) t is the same for every finite t >= 0)
+  bool still = d.blends.empty();
+  for (double v : d.ref_v0) still = still && v == 0.0;
+  const_ref_[l] = still;
+  const_road_[l] = d.road_kind == RoadKind::kNone;
+  if (still) eval_reference(model_, d, 0.0, in_[1].data() + l, W);
+  if (const_road_[l]) eval_road(model_, d, 0.0, in_[2].data() + l, W);
 }
 
 void LaneStepper::stage_inputs(Data* const* d, const unsigned char* active) {
   const int W = width_;
   for (int l = 0; l < W; ++l) {
     if (!active[l]) continue;  // an idle lane computes on its last inputs; nobody reads it
-    eval_reference(model_, *d[l], t_[l], in_[1].data() + l, W);
-    eval_road(model_, *d[l], t_[l], in_[2].data() + l, W);
+    if (!const_ref_[l]) eval_reference(model_, *d[l], t_[l], in_[1].data() + l, W);
+    if (!const_road_[l]) eval_road(model_, *d[l], t_[l], in_[2].data() + l, W);
   }
 }
 

@@ -55,9 +55,10 @@ C_FLAGS = ("-O2", "-fno-math-errno")
 #: flags of a runtime model library on top of C_FLAGS (no -w: the generated C compiles without
 #: warnings, and a warning that appears is logged by _run)
 SHARED_FLAGS = ("-fPIC", "-DSMIC_MODEL_SHARED")
-#: extra flags of the lane-form file (``*_lanes.c``, as codegen/CMakeLists.txt): no a*b+c
-#: contraction in its AVX2 / AVX-512 clones, so lanes equal the scalar code bit for bit
-LANE_FLAGS = ("-ffp-contract=off",)
+#: extra flags of the lane-form files (``*_lanes.c``, as codegen/CMakeLists.txt): no a*b+c
+#: contraction in its AVX2 / AVX-512 clones, so lanes equal the scalar code bit for bit; no
+#: note on the vector-argument ABI (its vector functions are always inlined)
+LANE_FLAGS = ("-ffp-contract=off", "-Wno-psabi")
 #: per lane width, the instruction set a user model's lane file is compiled for (one body, no
 #: load-time clones; width 2: the baseline, SSE2 on x86-64 and NEON on AArch64)
 LANE_TARGET_FLAGS = {2: (), 4: ("-mavx2",), 8: ("-mavx512f",)}
@@ -387,9 +388,9 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
         Parallel compiler processes (default: the number of CPUs, at most 4 — there are four
         C files).
     lanes : bool
-        Also build the lane forms of the stage functions (``smic.sweep(..., lanes=...)``: W runs
-        per call, bit for bit the single runs) at this CPU's widest native width, ``W`` =
-        ``_core.native_lane_width()``: about twice the compile time.  False (the default) builds
+        Also build the lane forms of the closed-loop functions (``smic.sweep(..., lanes=...)``:
+        W runs per call, bit for bit the single runs) at this CPU's widest native width, ``W``
+        = ``_core.native_lane_width()``: about 2.5 times the compile CPU time (two more C files).  False (the default) builds
         none, but loads a cached build that has them if there is one (the same results; a
         config's ``model_file`` then keeps the lanes of an earlier ``lanes=True``).
 

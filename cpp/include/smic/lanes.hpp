@@ -40,7 +40,8 @@ class LaneStepper {
   LaneStepper(const Model& model, int width);
   int width() const { return width_; }
 
-  /// Copy the run constants of lane `l` (p, pm, pc, pe) from its configured Data.
+  /// Copy the run constants of lane `l` (p, pm, pc, pe, and the references / road when they do
+  /// not depend on t) from its configured Data.
   void load(int l, const Data& d);
 
   /// One step of every lane l with active[l] != 0; all of them share `d[l]->integrator` and
@@ -71,6 +72,7 @@ class LaneStepper {
   std::vector<double> aux_;       // interleaved aux channels
   std::vector<double> t_, h_;     // per-lane stage times and steps
   std::vector<unsigned char> ok_;
+  std::vector<unsigned char> const_ref_, const_road_;  // per lane: inputs constant in t (load)
   int variant_ = 0;
 };
 
