@@ -19,10 +19,10 @@ set(SMIC_MODELS "${SMIC_MODELS}" CACHE INTERNAL "registered models")
 message(STATUS "smic: models ${SMIC_MODELS}")
 
 # The lane forms of the closed-loop functions (codegen/smic_codegen/lanes.py; smic.sweep(lanes=...)):
-# off by default, they triple the generated C of the built-ins (three clones per width) and the
+# off by default, they multiply the generated C of the built-ins (every width of every cl_rhs*) and the
 # package build time.  pip install . -Ccmake.define.SMIC_LANES=ON (bench/README.md).
 option(SMIC_LANES "Generate and compile the built-ins' lane forms (sweeps, bench)" OFF)
-# the widths (comma-separated; the sanitizer test build takes 2 alone: one body, no clones)
+# the widths (comma-separated; the sanitizer test build takes 2 alone: the baseline body)
 set(SMIC_LANE_WIDTHS "2,4,8" CACHE STRING "Lane widths of the built-ins' lane forms (SMIC_LANES)")
 set(_lanes_arg "")
 if(SMIC_LANES)
@@ -73,7 +73,7 @@ add_library(smic_generated STATIC ${_hot} ${_terms} ${_entries} ${_lanes})
 add_dependencies(smic_generated smic_codegen)
 set_source_files_properties(${_hot} ${_terms} ${_entries} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno")
 # the lane forms (codegen/smic_codegen/lanes.py): the same flags, and no a*b+c contraction in
-# their AVX-512 / AVX2 clones, so they perform exactly the scalar code's operations
+# their AVX-512 / AVX2 bodies, so they perform exactly the scalar code's operations
 if(SMIC_LANES)
   set_source_files_properties(${_lanes} PROPERTIES COMPILE_OPTIONS "-O2;-fno-math-errno;-ffp-contract=off;-Wno-psabi")
 endif()

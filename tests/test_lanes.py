@@ -30,7 +30,8 @@ pd = pytest.importorskip("pandas")
 ca = pytest.importorskip("casadi")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
-WIDTHS = (1, 2, 4, 8)
+# the widths this CPU runs (each lane width is compiled for its instruction set)
+WIDTHS = tuple(w for w in (1, 2, 4, 8) if w <= _core.native_lane_width())
 builtin_lanes = pytest.mark.skipif(
     not _core.get_model("model1").lane_widths,
     reason="the built-ins' lane forms are not built (pip install . -Ccmake.define.SMIC_LANES=ON)")
@@ -94,7 +95,7 @@ def test_model1_lanes_equal_single_runs_bitwise():
 def test_model2_lanes_equal_single_runs_bitwise():
     base = smic.scenario("model2-wall").replace({"sim.record_every": 5})
     points = [{"sim.t_final": t} for t in (0.01, 0.03, 0.02, 0.015, 0.025)]
-    for w in (4, 8):
+    for w in WIDTHS[-2:]:
         _check_equals_simulate(base, points, w)
 
 
@@ -237,13 +238,13 @@ def test_lane_emitter_equals_casadi_scalar_c_bitwise_and_a_mutation_fails(tmp_pa
     fn = _op_function()
     lib = _build(tmp_path, fn, lanes)
     rng = np.random.default_rng(7)
-    for width in lanes.WIDTHS:
+    for width in (w for w in lanes.WIDTHS if w in WIDTHS):
         for _ in range(20):
             assert _mismatches(lib, fn, width, rng) == 0, width
     # the check can fail: a lane form whose product is a sum is caught
     monkeypatch.setitem(lanes._BINARY, ca.OP_MUL, "({0}+{1})")
     bad = _build(tmp_path, fn, lanes)
-    assert _mismatches(bad, fn, 4, np.random.default_rng(7)) > 0
+    assert _mismatches(bad, fn, WIDTHS[-1], np.random.default_rng(7)) > 0
 
 
 def test_an_unknown_operation_is_named():

@@ -28,12 +28,15 @@ a local the compiler keeps in registers where it can.
 Which functions: those flagged ``lanes`` in the function set (``closed_loop.py``: every stage
 function and its ``*_aux`` twin); the core finds them by name, ``<name>.lanes<W>``.
 
-Targets: the built-ins (``cmake -DSMIC_LANES=ON``) carry every width of ``WIDTHS``, the wider
-ones with ``target_clones`` so that one object holds an AVX-512, an AVX2 and a portable (SSE2)
-body, chosen by the loader at run time (GCC ifunc); the portable build stays portable.  A user
-model (``smic.compile_model(spec, lanes=True)``) carries one width, the compiling CPU's
-(``smic.compile._lane_target``), without clones: a third of the compile time of three bodies, and the
-cache key holds the width, so another CPU builds its own.
+Targets: the built-ins (``cmake -DSMIC_LANES=ON``) carry every width of ``WIDTHS``, each
+compiled for its instruction set by a ``target`` attribute on the lane functions and on every
+vector helper they inline (width 8: AVX-512F, 4: AVX2, 2: the baseline, SSE2 on x86-64), so the
+portable build stays portable and the core uses a width only where the CPU has its instruction
+set (``lane_widths`` in cpp/src/lanes.cpp).  (``target_clones`` bodies were slower: GCC lowers
+the vector helpers for the default target before inlining them into a clone, which scalarised
+their comparisons.)  A user model (``smic.compile_model(spec, lanes=True)``) carries one width,
+the compiling CPU's (``smic.compile._lane_target``), compiled with that instruction set's flags;
+the cache key holds the width, so another CPU builds its own.
 """
 
 from __future__ import annotations
@@ -45,8 +48,8 @@ from . import vmath
 #: lane widths emitted for every stage function (the core picks one per batch)
 WIDTHS = (2, 4, 8)
 
-#: run-time clones per width (x86-64 only; elsewhere the portable body alone)
-_CLONES = {4: ("avx2", "default"), 8: ("avx512f", "avx2", "default")}
+#: the instruction set of each width (x86-64 only; elsewhere the portable code alone)
+_TARGETS = {4: "avx2", 8: "avx512f"}
 
 # element-wise vector expressions, exact as the scalar C of CasADi (calculus.hpp `print`)
 _BINARY = {ca.OP_ADD: "({0}+{1})", ca.OP_SUB: "({0}-{1})", ca.OP_MUL: "({0}*{1})",
@@ -173,13 +176,15 @@ _WIDTH_MACROS = r"""
 """
 
 
-def _clones(width: int, clones: bool) -> str:
-    clones = _CLONES.get(width) if clones else None
-    if not clones:
-        return ""
-    quoted = ", ".join(f'"{c}"' for c in clones)
-    return (f"#if defined(__x86_64__) && defined(__GNUC__) && !defined(SMIC_NO_CLONES)\n"
-            f"__attribute__((target_clones({quoted})))\n#endif\n")
+def _target(width: int, on: bool) -> str:
+    """``SMIC_TARGET``: the width's instruction set as a function attribute (or nothing)."""
+    isa = _TARGETS.get(width) if on else None
+    if not isa:
+        return "#undef SMIC_TARGET\n#define SMIC_TARGET\n"
+    return ("#undef SMIC_TARGET\n"
+            "#if defined(__x86_64__) && defined(__GNUC__) && !defined(SMIC_NO_CLONES)\n"
+            f'#define SMIC_TARGET __attribute__((target("{isa}")))\n'
+            "#else\n#define SMIC_TARGET\n#endif\n")
 
 
 def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
@@ -194,8 +199,8 @@ def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
     widths : sequence of int
         Lane widths, each one of :data:`WIDTHS`.
     clones : bool
-        AVX-512 / AVX2 / portable bodies per width chosen at load time (the built-ins);
-        False: one body per width, for the flags the file is compiled with
+        Each width for its instruction set by a ``target`` attribute (the built-ins: width 8
+        AVX-512F, 4 AVX2, 2 the baseline); False: for the flags the file is compiled with
         (``smic.compile.LANE_TARGET_FLAGS``; user models).
 
     Returns
@@ -210,6 +215,7 @@ def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
         raise ValueError(f"widths = {list(widths)!r}: expected one or more of {list(WIDTHS)}")
     for width in widths:
         c.append(_WIDTH_MACROS.format(W=width, splat=", ".join(["(c)"] * width)))
+        c.append(_target(width, clones))
         c.append(vmath.vector_c(width))
         for fn in functions:
             sym = lane_symbol(fn.name(), width)
@@ -217,7 +223,7 @@ def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
             body = _body(fn, width)
             sig = f"int {sym}(const double** arg, double** res, int* iw, double* w, int mem)"
             c += [f"/* lane form ({width} runs per call) of {fn.name()}: {fn.n_instructions()} "
-                  "SX instructions */", _clones(width, clones) + sig + " {",
+                  "SX instructions */", "SMIC_TARGET " + sig + " {",
                   "  (void)iw; (void)w; (void)mem;"]
             if nw:
                 c.append("  SMIC_V " + ", ".join(f"w{j}" for j in range(nw)) + ";")

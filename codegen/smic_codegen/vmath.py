@@ -36,7 +36,9 @@ import re
 TRIG_MAX = 65536.0
 
 _CONSTANTS = r"""
-/* vectors never cross a call: every vector function inlines into its (target_clones) caller */
+/* vectors never cross a call: every vector function inlines into its caller, and carries the
+   caller's instruction set (SMIC_TARGET, smic_codegen.lanes): else GCC would lower its vector
+   operations for the default target before inlining them */
 #define SMIC_VINLINE static inline __attribute__((always_inline))
 #define SMIC_TRIG_MAX 0x1p16
 #define SMIC_INVPIO2 0x1.45f306dc9c883p-1
@@ -126,22 +128,22 @@ static inline double smic_fmax(double x, double y) { return y != y ? x : (x > y 
 
 _VECTOR = r"""
 /* lane width {W}: smic_codegen.vmath's template on smic_v{W} */
-SMIC_VINLINE smic_v{W} smic_sel{W}(smic_m{W} m, smic_v{W} a, smic_v{W} b) {{
+SMIC_VINLINE SMIC_TARGET smic_v{W} smic_sel{W}(smic_m{W} m, smic_v{W} a, smic_v{W} b) {{
   return (smic_v{W})(((smic_m{W})a & m) | ((smic_m{W})b & ~m));
 }}
-SMIC_VINLINE int smic_any{W}(smic_m{W} m) {{
+SMIC_VINLINE SMIC_TARGET int smic_any{W}(smic_m{W} m) {{
   long long acc = 0;
   for (int l = 0; l < {W}; ++l) acc |= m[l];
   return acc != 0;
 }}
-/* the libm for the lanes out of range (arrays, not vectors: no vector ABI between the
-   target_clones bodies and this one) */
+/* the libm for the lanes out of range (arrays, not vectors: no vector ABI between a lane
+   function's instruction set and this one's) */
 __attribute__((noinline, cold)) static void smic_libm{W}(const double* x, double* y,
                                                         int cosine) {{
   for (int l = 0; l < {W}; ++l)
     if (!(fabs(x[l]) <= SMIC_TRIG_MAX)) y[l] = cosine ? cos(x[l]) : sin(x[l]);
 }}
-SMIC_VINLINE smic_v{W} smic_fix{W}(smic_v{W} x, smic_v{W} y, int cosine) {{
+SMIC_VINLINE SMIC_TARGET smic_v{W} smic_fix{W}(smic_v{W} x, smic_v{W} y, int cosine) {{
   double xa[{W}], ya[{W}];
   memcpy(xa, &x, sizeof xa);
   memcpy(ya, &y, sizeof ya);
@@ -150,7 +152,7 @@ SMIC_VINLINE smic_v{W} smic_fix{W}(smic_v{W} x, smic_v{W} y, int cosine) {{
   return y;
 }}
 {TRIG}
-SMIC_VINLINE smic_v{W} smic_sin_v{W}(smic_v{W} x) {{
+SMIC_VINLINE SMIC_TARGET smic_v{W} smic_sin_v{W}(smic_v{W} x) {{
   smic_v{W} kc;
   smic_m{W} q;
   const smic_v{W} ks = smic_trig_k_v{W}(x, &kc, &q);
@@ -160,7 +162,7 @@ SMIC_VINLINE smic_v{W} smic_sin_v{W}(smic_v{W} x) {{
   if (__builtin_expect(smic_any{W}(bad), 0)) y = smic_fix{W}(x, y, 0);
   return y;
 }}
-SMIC_VINLINE smic_v{W} smic_cos_v{W}(smic_v{W} x) {{
+SMIC_VINLINE SMIC_TARGET smic_v{W} smic_cos_v{W}(smic_v{W} x) {{
   smic_v{W} kc;
   smic_m{W} q;
   const smic_v{W} ks = smic_trig_k_v{W}(x, &kc, &q);
@@ -170,16 +172,16 @@ SMIC_VINLINE smic_v{W} smic_cos_v{W}(smic_v{W} x) {{
   if (__builtin_expect(smic_any{W}(bad), 0)) y = smic_fix{W}(x, y, 1);
   return y;
 }}
-SMIC_VINLINE smic_v{W} smic_fmin_v{W}(smic_v{W} x, smic_v{W} y) {{
+SMIC_VINLINE SMIC_TARGET smic_v{W} smic_fmin_v{W}(smic_v{W} x, smic_v{W} y) {{
   return smic_sel{W}((x < y) | (y != y), x, y);
 }}
-SMIC_VINLINE smic_v{W} smic_fmax_v{W}(smic_v{W} x, smic_v{W} y) {{
+SMIC_VINLINE SMIC_TARGET smic_v{W} smic_fmax_v{W}(smic_v{W} x, smic_v{W} y) {{
   return smic_sel{W}((x > y) | (y != y), x, y);
 }}
 """
 
 _FABS = r"""
-SMIC_VINLINE smic_v{W} smic_fabs_v{W}(smic_v{W} x) {{
+SMIC_VINLINE SMIC_TARGET smic_v{W} smic_fabs_v{W}(smic_v{W} x) {{
   return (smic_v{W})((smic_m{W})x & ~(smic_m{W})((smic_v{W}){{{zeros}}}));
 }}
 """
@@ -193,8 +195,9 @@ def scalar_c() -> str:
 
 def vector_c(width: int) -> str:
     """The lane forms' ``smic_{sin,cos,fmin,fmax,fabs}_v<width>`` (GCC/Clang vectors
-    ``smic_v<width>`` / ``smic_m<width>`` of the lane prelude)."""
-    trig = _TRIG.format(S=f"_v{width}", T=f"smic_v{width}", Q=f"smic_m{width}", INLINE="SMIC_VINLINE",
+    ``smic_v<width>`` / ``smic_m<width>`` of the lane prelude; ``SMIC_TARGET`` defined)."""
+    trig = _TRIG.format(S=f"_v{width}", T=f"smic_v{width}", Q=f"smic_m{width}",
+                        INLINE="SMIC_VINLINE SMIC_TARGET",
                         QUAD=f"*q = (smic_m{width})big & 3;")
     fabs = _FABS.format(W=width, zeros=", ".join(["-0.0"] * width))
     return fabs + _VECTOR.format(W=width, TRIG=trig)

@@ -142,7 +142,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("m", &smic::Model::m)
       .def_readonly("nx", &smic::Model::nx)
       .def_property_readonly("lane_widths", &smic::lane_widths,
-                             "widths of the lane forms the model carries (empty: none)")
+                             "widths of the lane forms the model carries that this CPU runs "
+                             "(each is compiled for its instruction set; empty: none)")
       .def_readonly("naux", &smic::Model::naux)
       .def_readonly("np", &smic::Model::np)
       .def_readonly("npc", &smic::Model::npc)

@@ -33,6 +33,9 @@ bool lane_shape(const Model& model, int lane, int fi, int width) {
 std::vector<int> lane_widths(const Model& model) {
   std::vector<int> w;
   for (int width : kWidths) {
+    // a lane form is compiled for its width's instruction set (smic_codegen.lanes): usable
+    // only where the CPU has it
+    if (width > native_lane_width()) continue;
     bool all = true;
     for (int fi : model.f_rhs) all = all && lane_form(model, fi, width) >= 0;
     if (all) w.push_back(width);

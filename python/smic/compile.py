@@ -56,11 +56,11 @@ C_FLAGS = ("-O2", "-fno-math-errno")
 #: warnings, and a warning that appears is logged by _run)
 SHARED_FLAGS = ("-fPIC", "-DSMIC_MODEL_SHARED")
 #: extra flags of the lane-form files (``*_lanes.c``, as codegen/CMakeLists.txt): no a*b+c
-#: contraction in its AVX2 / AVX-512 clones, so lanes equal the scalar code bit for bit; no
+#: contraction in its AVX2 / AVX-512 bodies, so lanes equal the scalar code bit for bit; no
 #: note on the vector-argument ABI (its vector functions are always inlined)
 LANE_FLAGS = ("-ffp-contract=off", "-Wno-psabi")
 #: per lane width, the instruction set a user model's lane file is compiled for (one body, no
-#: load-time clones; width 2: the baseline, SSE2 on x86-64 and NEON on AArch64)
+#: other widths; width 2: the baseline, SSE2 on x86-64 and NEON on AArch64)
 LANE_TARGET_FLAGS = {2: (), 4: ("-mavx2",), 8: ("-mavx512f",)}
 
 

@@ -20,11 +20,11 @@
 
 namespace smic {
 
-/// Widths of the lane forms a model's table carries (the generator's `lanes.WIDTHS`).
+/// Widths of the lane forms a model's table carries (the generator's `lanes.WIDTHS`) that
+/// this CPU runs: each width is compiled for its instruction set (8: AVX-512F, 4: AVX2).
 std::vector<int> lane_widths(const Model& model);
 
-/// The lane width "auto" resolves to on this CPU: 8 with AVX-512F, 4 with AVX2, else 2
-/// (the generated lane objects carry one body per instruction set, chosen at load time).
+/// The widest lane width this CPU runs: 8 with AVX-512F, 4 with AVX2, else 2.
 int native_lane_width();
 
 /// What lanes "auto" means for `model`: its widest lane form the CPU runs natively, else 1
