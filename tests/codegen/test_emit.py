@@ -52,7 +52,10 @@ def test_every_generated_function_matches_casadi(any_model, oracle, rng):
             want = [want] if fn.n_out() == 1 else list(want)
             for g, w in zip(got, want):
                 w = np.array(w)  # CasADi DM -> dense (rows, cols)
-                np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12, err_msg=name)
+                # 1e-9, not round-off: the generated C's sin / cos are smic_codegen.vmath's
+                # (< 1 ulp from the libm CasADi's VM calls), and the recorded channels'
+                # conditioning (sigma_min sweeps, quasi-static Newton) amplify an ulp to 1e-11
+                np.testing.assert_allclose(g, w, rtol=1e-9, atol=1e-12, err_msg=name)
 
 
 def test_manifest_describes_the_compiled_functions(any_model):
