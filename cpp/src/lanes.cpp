@@ -36,8 +36,8 @@ std::vector<int> lane_widths(const Model& model) {
     // a lane form is compiled for its width's instruction set (smic_codegen.lanes): usable
     // only where the CPU has it
     if (width > native_lane_width()) continue;
-    bool all = true;
-    for (int fi : model.f_rhs) all = all && lane_form(model, fi, width) >= 0;
+    bool all = true;  // every stage function the library holds (variant groups) has this form
+    for (int fi : model.f_rhs) all = all && (fi < 0 || lane_form(model, fi, width) >= 0);
     if (all) w.push_back(width);
   }
   return w;
@@ -65,9 +65,9 @@ int rhs_variant(const Data& d) {
 LaneStepper::LaneStepper(const Model& model, int width) : model_(model), width_(width) {
   for (int v = 0; v < 3; ++v) {
     const int scalar = model.f_rhs[v];
+    if (scalar < 0) continue;  // a variant group the library lacks: validate() refuses its runs
     fn_[v] = lane_form(model, scalar, width);
-    const std::string name = scalar < 0 ? "cl_rhs (variant " + std::to_string(v) + ")"
-                                        : std::string(model.functions[scalar].name);
+    const std::string name = model.functions[scalar].name;
     if (fn_[v] < 0)
       throw std::invalid_argument("model " + model.name + " has no lane form " + name +
                                   ".lanes" + std::to_string(width) +
@@ -82,7 +82,7 @@ LaneStepper::LaneStepper(const Model& model, int width) : model_(model), width_(
     if (fn_aux_[v] >= 0 && !lane_shape(model, fn_aux_[v], aux, width)) fn_aux_[v] = -1;
   }
   const std::size_t W = width, nx = model.nx;
-  const FunctionEntry& s = model.functions[model.f_rhs[0]];
+  const FunctionEntry& s = model.functions[model.f_init];  // the closed-loop inputs
   for (int i = 0; i < 8; ++i) in_[i].assign(W * s.in_sizes[i], 0.0);
   x_.assign(W * nx, 0.0);
   xs_.assign(W * nx, 0.0);

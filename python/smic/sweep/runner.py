@@ -8,10 +8,13 @@ import numpy as np
 
 from .. import _core
 from ..analysis import MetricParams, metric_channel_indices, metric_names
+from ..compile import ensure_functions
 from ..config import Config
+from ..config.paths import touches
+from ..config.points import PointBuilder
 from ..exceptions import ConfigError
 from ..models import get_model
-from ..simulate import prepare
+from ..simulate import PointPreparer, prepare
 from .designs import _Design
 
 
@@ -22,36 +25,6 @@ _PREPARE_ERROR = -2  # status code of a point whose inputs could not be computed
 _STATUS[_CONFIG_ERROR] = "config error"
 _STATUS[_PREPARE_ERROR] = "prepare error"
 _MAX_CHUNK = 1024
-
-
-# ----------------------------------------------------------------------------------------------
-# configs of the points: exactly Config.replace, without re-serialising the base every time
-
-
-class _Builder:
-    """``base.replace(point)`` for many points.
-
-    ``Config.replace`` is ``to_dict`` + ``_set_path`` + ``Config.from_dict`` (all validation,
-    cross-section checks included); here the base's dict is serialised once and each point
-    starts from a fresh unpickled copy of it (several times cheaper than ``to_dict``).
-    """
-
-    def __init__(self, base: Config):
-        import pickle
-
-        self.base = base
-        self._blob = pickle.dumps(base.to_dict(), protocol=pickle.HIGHEST_PROTOCOL)
-        self._loads = pickle.loads
-
-    def build(self, point) -> Config:
-        from ..config.paths import _set_path
-
-        if not point:
-            return self.base
-        d = self._loads(self._blob)
-        for path, value in point.items():
-            _set_path(d, path, value)
-        return Config.from_dict(d)
 
 
 def _check_paths(base: Config, design: _Design) -> None:
@@ -102,11 +75,16 @@ def _fail_message(model, status, step, t, index, value) -> str:
 
 def _collect(job, entries, raw: _Raw, model, traj_every):
     res = job.results()
-    for j, (i, cfg, meta) in enumerate(entries):
+    if not entries:
+        return
+    pos = np.fromiter((e[0] for e in entries), dtype=np.int64, count=len(entries))
+    raw.status[pos] = res["status"]
+    raw.metrics[pos] = res["metrics"]
+    raw.nstep[pos] = res["nstep"]
+    ok = (res["status"] == _core.Status.OK) & (raw.traj is None)
+    for j in np.flatnonzero(~ok):  # failures, cancellations, trajectories: one by one
+        i, cfg, meta = entries[j]
         st = int(res["status"][j])
-        raw.status[i] = st
-        raw.metrics[i] = res["metrics"][j]
-        raw.nstep[i] = res["nstep"][j]
         if st not in (_core.Status.OK, _core.Status.CANCELLED):
             raw.fail_step[i] = res["fail_step"][j]
             raw.fail_time[i] = res["fail_time"][j]
@@ -186,12 +164,21 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
     """
     model = get_model(base.model)
     core_model = _core.get_model(base.model)
+    held = set(core_model.functions)
     lanes = _resolve_lanes(lanes, core_model)
     channels = metric_channel_indices(model)
-    builder = _Builder(base)
+    # per point: validate what it changes, recompute the prepare stages that read it
+    builder = PointBuilder(base)
     n = len(indices)
     raw = _Raw(n, len(metric_names(model)), traj_every > 0)
     keep_cfg = traj_every > 0
+    try:
+        point_inputs = PointPreparer(builder.start, design.columns, meta=keep_cfg)
+    except Exception:  # noqa: BLE001 - the base itself does not prepare: every point alone
+        point_inputs = prepare
+    metric = None  # the metric constants, when no swept path changes them
+    if not any(touches(p, MetricParams.READS) for p in design.columns):
+        metric = MetricParams.of(builder.start, model).core()
     running = None  # (job, entries)
     done_before = [0]
 
@@ -217,7 +204,7 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
             for pos in range(start, stop):
                 try:
                     cfg = builder.build(design.point(indices[pos]))
-                    run = prepare(cfg)
+                    run = point_inputs(cfg)
                 except ConfigError as exc:
                     raw.status[pos] = _CONFIG_ERROR
                     raw.message[pos] = str(exc)
@@ -228,7 +215,16 @@ def _run_local(base: Config, design: _Design, indices, *, threads, chunk_size, t
                     raw.message[pos] = f"{type(exc).__name__}: {exc}"
                     done_before[0] += 1
                     continue
-                job.add(run.options, MetricParams.of(cfg, model).core())
+                stage = _core.stage_functions(run.options)
+                if not held.issuperset(stage):  # a user model's variant group, on first use
+                    if entries:  # end this chunk here; the next starts on the new library
+                        stop = pos
+                        break
+                    ensure_functions(base.model, stage)
+                    core_model = _core.get_model(base.model)
+                    held = set(core_model.functions)
+                    job = _core.BatchJob(core_model, channels, traj_every)
+                job.add(run.options, metric or MetricParams.of(cfg, model).core())
                 entries.append((pos, cfg if keep_cfg else None, run.meta if keep_cfg else None))
             if running is not None:
                 finish(running)
