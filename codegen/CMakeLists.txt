@@ -18,15 +18,17 @@ string(REPLACE "\n" ";" SMIC_MODELS "${_models}")
 set(SMIC_MODELS "${SMIC_MODELS}" CACHE INTERNAL "registered models")
 message(STATUS "smic: models ${SMIC_MODELS}")
 
-# The lane forms of the stage functions (codegen/smic_codegen/lanes.py; smic.sweep(lanes=...)):
-# off by default, they triple the generated C of the built-ins (three clones per width) and the
+# The lane forms of the closed-loop functions (codegen/smic_codegen/lanes.py; smic.sweep(lanes=...)):
+# off by default, they multiply the generated C of the built-ins (every width of every cl_rhs*) and the
 # package build time.  pip install . -Ccmake.define.SMIC_LANES=ON (bench/README.md).
 option(SMIC_LANES "Generate and compile the built-ins' lane forms (sweeps, bench)" OFF)
+# the widths (comma-separated; the sanitizer test build takes 2 alone: the baseline body)
+set(SMIC_LANE_WIDTHS "2,4,8" CACHE STRING "Lane widths of the built-ins' lane forms (SMIC_LANES)")
 set(_lanes_arg "")
 if(SMIC_LANES)
-  set(_lanes_arg "--lanes")
+  set(_lanes_arg "--lanes" "--lane-widths" "${SMIC_LANE_WIDTHS}")
 endif()
-message(STATUS "smic: lane forms of the built-ins ${SMIC_LANES}")
+message(STATUS "smic: lane forms of the built-ins ${SMIC_LANES} (widths ${SMIC_LANE_WIDTHS})")
 
 file(GLOB_RECURSE _codegen_py CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/smic_codegen/*.py")
 # The C files and their flags come from the generator (smic_codegen/sources.py, no CasADi): the
@@ -59,8 +61,9 @@ foreach(line IN LISTS _source_lines)
   endif()
   if(_src MATCHES "_lanes\\.c$")
     # the lane forms (codegen/smic_codegen/lanes.py): no a*b+c contraction in their AVX-512 /
-    # AVX2 clones, so they perform exactly the scalar code's operations
-    list(APPEND _flags "-ffp-contract=off")
+    # AVX2 bodies, so they perform exactly the scalar code's operations; no note on the vector
+    # argument ABI (their vector functions are always inlined)
+    list(APPEND _flags "-ffp-contract=off" "-Wno-psabi")
   endif()
   set_source_files_properties("${_src}" PROPERTIES COMPILE_OPTIONS "${_flags}")
 endforeach()

@@ -2,12 +2,14 @@
 
 A lane run equals ``smic.simulate`` of the same config bit for bit — built-in and user models,
 lanes whose runs fail or end at different steps (so a lane takes the next run while the others
-go on), mixed integrators (runs grouped per lane form) and the zero-order hold.  The lane forms
+go on), mixed integrators (runs grouped per lane form) and the zero-order hold; the samples
+(the ``*_aux`` lane forms) included.  The lane forms
 are off by default (the package build, ``smic.compile_model``); CI builds them for the small
 user model arm3 (``compile_model(spec, lanes=True)``: this CPU's native width), and the
 built-ins' tests run only in a build with ``-Ccmake.define.SMIC_LANES=ON``.  The emitter itself
-is checked operation by operation, at every width, against CasADi's scalar C, and a mutated
-emitter is shown to fail that check.  Cost: about 25 s (the arm3 lane build, two small C
+is checked operation by operation, at every width, against CasADi's scalar C as smic emits it
+(with smic_codegen.vmath's sin, cos, fmin, fmax), and a mutated emitter is shown to fail that
+check.  Cost: about 25 s (the arm3 lane build, two small C
 compiles, short runs).
 """
 
@@ -28,7 +30,8 @@ pd = pytest.importorskip("pandas")
 ca = pytest.importorskip("casadi")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
-WIDTHS = (1, 2, 4, 8)
+# the widths this CPU runs (each lane width is compiled for its instruction set)
+WIDTHS = tuple(w for w in (1, 2, 4, 8) if w <= _core.native_lane_width())
 builtin_lanes = pytest.mark.skipif(
     not _core.get_model("model1").lane_widths,
     reason="the built-ins' lane forms are not built (pip install . -Ccmake.define.SMIC_LANES=ON)")
@@ -92,13 +95,21 @@ def test_model1_lanes_equal_single_runs_bitwise():
 def test_model2_lanes_equal_single_runs_bitwise():
     base = smic.scenario("model2-wall").replace({"sim.record_every": 5})
     points = [{"sim.t_final": t} for t in (0.01, 0.03, 0.02, 0.015, 0.025)]
-    for w in (4, 8):
+    for w in WIDTHS[-2:]:
         _check_equals_simulate(base, points, w)
 
 
 def test_user_model_lanes_equal_single_runs_bitwise(arm3_lanes):
     width = int(_core.native_lane_width())
     assert list(_core.get_model(arm3_lanes.name).lane_widths) == [width]
+    # every closed-loop variant has its lane form: the stages and the samples (*_aux); the
+    # build-time specialisations have none (the lane stepper runs their parents: same values)
+    lanes = arm3_lanes.manifest["lanes"]
+    assert lanes["widths"] == [width]
+    special = {n for sp in arm3_lanes.manifest["specialisations"] for n in sp["functions"]}
+    assert special and sorted(lanes["functions"]) == sorted(
+        f["name"] for f in arm3_lanes.manifest["functions"]
+        if f["name"].startswith("cl_rhs") and f["name"] not in special)
     base = smic.load_config(EXAMPLES / "arm3_wall.toml").replace({"sim.record_every": 4})
     points = [{"sim.t_final": 0.01}, {"sim.t_final": 0.2, "sim.dt": 0.02},  # too coarse: fails
               {"sim.t_final": 0.04, "sim.integrator": "heun"}, {"sim.t_final": 0.02},
@@ -183,6 +194,10 @@ def _build(tmp_path, fn, lanes_module):
     cg = ca.CodeGenerator("ops_scalar.c", {"casadi_int": "int", "casadi_real": "double"})
     cg.add(fn)
     cg.generate(str(tmp_path) + "/")
+    from smic_codegen.vmath import use_in_scalar_c
+
+    scalar = tmp_path / "ops_scalar.c"  # as emit writes it: smic_codegen.vmath's sin, cos, ...
+    scalar.write_text(use_in_scalar_c(scalar.read_text()))
     (tmp_path / "ops_lanes.c").write_text(lanes_module.lane_c([fn])[0])
     from smic.compile import C_FLAGS, LANE_FLAGS
 
@@ -230,13 +245,13 @@ def test_lane_emitter_equals_casadi_scalar_c_bitwise_and_a_mutation_fails(tmp_pa
     fn = _op_function()
     lib = _build(tmp_path, fn, lanes)
     rng = np.random.default_rng(7)
-    for width in lanes.WIDTHS:
+    for width in (w for w in lanes.WIDTHS if w in WIDTHS):
         for _ in range(20):
             assert _mismatches(lib, fn, width, rng) == 0, width
     # the check can fail: a lane form whose product is a sum is caught
     monkeypatch.setitem(lanes._BINARY, ca.OP_MUL, "({0}+{1})")
     bad = _build(tmp_path, fn, lanes)
-    assert _mismatches(bad, fn, 4, np.random.default_rng(7)) > 0
+    assert _mismatches(bad, fn, WIDTHS[-1], np.random.default_rng(7)) > 0
 
 
 def test_an_unknown_operation_is_named():

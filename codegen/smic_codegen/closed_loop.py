@@ -120,7 +120,8 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
         # called at recorded steps only: not hot (a unit compiled at the cheaper level)
         fns.append(GenFunction(nm + "_aux", cse_function(nm + "_aux", ins, [xdot, aux],
                                                          INPUT_NAMES, ["xdot", "aux"]),
-                               what + "; with the recorded channels", group=group))
+                               what + "; with the recorded channels", group=group,
+                               lanes=True))  # lane form: the samples of W runs per call
     # build-time specialisations of the stage functions (variants.py): a stage function each
     # (no *_aux twin and no lane form: the parent's give the same values) and its predicate,
     # both in the parent's variant group (held whenever the parent is)

@@ -30,6 +30,7 @@ from .channels import roles
 from .function_set import FunctionSet, build
 from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
+from .vmath import use_in_scalar_c
 from .sources import (TERMS_PARTS, VARIANT_GROUPS, check_groups, lanes_stem, model_units, stem,
                       unit_name, units)
 from .variants import SPECIALISATIONS
@@ -56,23 +57,6 @@ def _write_if_changed(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-#: after ``#include <math.h>`` of every generated C file: fmin / fmax as inline C with the
-#: results of glibc's x86-64 fmin / fmax (``minsd`` / ``maxsd`` on ordered operands, the other
-#: operand when one is NaN).  GCC never inlines libm's (their NaN rule is not ``minsd``'s), and
-#: the calls were 17 % of model 1's RK4 step (saturation and boundary layer, 26 per step).
-MINMAX_PRELUDE = """
-/* smic: fmin/fmax inline, the same values as libm's (codegen/smic_codegen/emit.py) */
-static inline double smic_fmin(double x, double y) {
-  return x != x ? y : (y != y ? x : (x < y ? x : y));
-}
-static inline double smic_fmax(double x, double y) {
-  return x != x ? y : (y != y ? x : (x > y ? x : y));
-}
-#define fmin(x, y) smic_fmin(x, y)
-#define fmax(x, y) smic_fmax(x, y)
-"""
-
-
 #: CasADi's per-file helpers (``casadi_real casadi_sq(casadi_real x) { ... }``): global symbols,
 #: which GCC may not inline in position-independent code (semantic interposition), i.e. in
 #: ``_core`` and every user-model library, where they were 1,100 of a model-1 step's 6,300
@@ -80,14 +64,9 @@ static inline double smic_fmax(double x, double y) {
 _HELPER_DEF = re.compile(r"^casadi_real (casadi_\w+)\(", re.M)
 
 
-def _inline_minmax(c_text: str) -> str:
-    """The generated C with fmin / fmax inline (:data:`MINMAX_PRELUDE`) and CasADi's helpers
-    static; the same values."""
-    c_text = _HELPER_DEF.sub(r"static casadi_real \1(", c_text)
-    head = "#include <math.h>\n"
-    if head not in c_text:
-        return c_text
-    return c_text.replace(head, head + MINMAX_PRELUDE, 1)
+def _static_helpers(c_text: str) -> str:
+    """The generated C with CasADi's helpers static; the same values."""
+    return _HELPER_DEF.sub(r"static casadi_real \1(", c_text)
 
 
 _NULL_IN = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0;")
@@ -109,7 +88,8 @@ def _generate_c(directory: Path, stem: str, fns, dense_io: bool = False) -> tupl
     tmpdir = directory / ".tmp_cg"
     tmpdir.mkdir(exist_ok=True)
     cg.generate(str(tmpdir) + os.sep)
-    c_text = _inline_minmax((tmpdir / (stem + ".c")).read_text())
+    # sin, cos, fmin, fmax: smic_codegen.vmath's, the lane forms' operations; helpers static
+    c_text = _static_helpers(use_in_scalar_c((tmpdir / (stem + ".c")).read_text()))
     if dense_io:
         c_text = _dense_io(c_text)
     h_text = (tmpdir / (stem + ".h")).read_text()
@@ -407,10 +387,11 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
     return GeneratedModel(name, mdir, list(kinds), manifest, kinds)
 
 
-def generate(out: str | Path, models=None, lanes: bool = False) -> list[Path]:
+def generate(out: str | Path, models=None, lanes: bool = False, widths=None) -> list[Path]:
     """Generate all (or the named) built-in models into ``out``; return the written C sources.
 
-    ``lanes``: also their lane forms at every width of :data:`smic_codegen.lanes.WIDTHS`, with
+    ``lanes``: also their lane forms at every width of :data:`smic_codegen.lanes.WIDTHS` (or of
+    ``widths``), with
     load-time clones (``cmake -DSMIC_LANES=ON``).
 
     Besides the per-model files, writes ``out/registry_table.inc``: the list of the built-ins'
@@ -421,7 +402,7 @@ def generate(out: str | Path, models=None, lanes: bool = False) -> list[Path]:
     names = list(MODELS) if not models or models == ["all"] else list(models)
     sources, decls, table = [], [], []
     for name in names:
-        g = generate_model(get(name), out, lanes=WIDTHS if lanes else ())
+        g = generate_model(get(name), out, lanes=(widths or WIDTHS) if lanes else ())
         sources += g.sources
         decls.append(f"const smic_model_entry* smic_{name}_model_entry(void);")
         table.append(f"  &smic_{name}_model_entry,")

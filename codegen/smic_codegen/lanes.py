@@ -10,8 +10,11 @@ Bit-for-bit equality with the scalar code is by construction:
 * ``+ - * /``, negation, ``sqrt`` and the comparisons are IEEE-exact element-wise, as in the
   scalar C (no FMA contraction: the lane file is compiled with ``-ffp-contract=off``, and the
   scalar code at the default ``-march`` has no FMA to contract to);
-* every libm function (``sin``, ``cos``, ``fmin``, ``atan2``, ...) is called **per lane** with the
-  scalar libm, the same function the scalar code calls; there is one implementation;
+* ``sin``, ``cos``, ``fmin``, ``fmax`` and ``fabs`` are :mod:`smic_codegen.vmath`'s vector
+  functions, the same operations as the scalar C's (which calls vmath's scalar twins: one
+  template for both); ``sqrt`` and ``ceil`` are exact either way; every other libm function
+  (``atan2``, ``exp``, ...) is called **per lane** with the scalar libm, the same function the
+  scalar code calls;
 * the boolean operations return exactly 1.0 / 0.0 and ``if_else_zero`` exactly ``+0.0``, as the
   scalar ``(x<y)`` and ``(c?y:0)`` do.
 
@@ -22,23 +25,31 @@ The functions keep CasADi's calling convention (``int f(const double** arg, doub
 int* iw, double* w, int mem)``, returning 0) and need no work vectors: every work variable is
 a local the compiler keeps in registers where it can.
 
-Targets: the built-ins (``cmake -DSMIC_LANES=ON``) carry every width of ``WIDTHS``, the wider
-ones with ``target_clones`` so that one object holds an AVX-512, an AVX2 and a portable (SSE2)
-body, chosen by the loader at run time (GCC ifunc); the portable build stays portable.  A user
-model (``smic.compile_model(spec, lanes=True)``) carries one width, the compiling CPU's
-(``smic.compile._lane_target``), without clones: a third of the compile time of three bodies, and the
-cache key holds the width, so another CPU builds its own.
+Which functions: those flagged ``lanes`` in the function set (``closed_loop.py``: every stage
+function and its ``*_aux`` twin); the core finds them by name, ``<name>.lanes<W>``.
+
+Targets: the built-ins (``cmake -DSMIC_LANES=ON``) carry every width of ``WIDTHS``, each
+compiled for its instruction set by a ``target`` attribute on the lane functions and on every
+vector helper they inline (width 8: AVX-512F, 4: AVX2, 2: the baseline, SSE2 on x86-64), so the
+portable build stays portable and the core uses a width only where the CPU has its instruction
+set (``lane_widths`` in cpp/src/lanes.cpp).  (``target_clones`` bodies were slower: GCC lowers
+the vector helpers for the default target before inlining them into a clone, which scalarised
+their comparisons.)  A user model (``smic.compile_model(spec, lanes=True)``) carries one width,
+the compiling CPU's (``smic.compile._lane_target``), compiled with that instruction set's flags;
+the cache key holds the width, so another CPU builds its own.
 """
 
 from __future__ import annotations
 
 import casadi as ca
 
+from . import vmath
+
 #: lane widths emitted for every stage function (the core picks one per batch)
 WIDTHS = (2, 4, 8)
 
-#: run-time clones per width (x86-64 only; elsewhere the portable body alone)
-_CLONES = {4: ("avx2", "default"), 8: ("avx512f", "avx2", "default")}
+#: the instruction set of each width (x86-64 only; elsewhere the portable code alone)
+_TARGETS = {4: "avx2", 8: "avx512f"}
 
 # element-wise vector expressions, exact as the scalar C of CasADi (calculus.hpp `print`)
 _BINARY = {ca.OP_ADD: "({0}+{1})", ca.OP_SUB: "({0}-{1})", ca.OP_MUL: "({0}*{1})",
@@ -49,15 +60,18 @@ _UNARY = {ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0}*{0})", ca.OP_TWICE: "(2.*{0})",
 _MASK = {ca.OP_LT: "({0}<{1})", ca.OP_LE: "({0}<={1})", ca.OP_EQ: "({0}=={1})",
          ca.OP_NE: "({0}!={1})", ca.OP_NOT: "({0}==0.)",
          ca.OP_AND: "(({0}!=0.)&({1}!=0.))", ca.OP_OR: "(({0}!=0.)|({1}!=0.))"}
-# per-lane scalar libm calls (the same function the scalar code calls)
-_LIBM1 = {ca.OP_SQRT: "sqrt", ca.OP_SIN: "sin", ca.OP_COS: "cos", ca.OP_TAN: "tan",
+# vector functions of smic_codegen.vmath (the scalar C calls their scalar twins)
+_VEC1 = {ca.OP_SIN: "smic_sin_v{W}", ca.OP_COS: "smic_cos_v{W}", ca.OP_FABS: "smic_fabs_v{W}"}
+_VEC2 = {ca.OP_FMIN: "smic_fmin_v{W}", ca.OP_FMAX: "smic_fmax_v{W}"}
+# per-lane scalar libm calls (the same function the scalar code calls; sqrt and ceil become
+# vector instructions: -fno-math-errno, and both are exact)
+_LIBM1 = {ca.OP_SQRT: "sqrt", ca.OP_TAN: "tan",
           ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_ATAN: "atan", ca.OP_EXP: "exp",
-          ca.OP_LOG: "log", ca.OP_FABS: "fabs", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil",
+          ca.OP_LOG: "log", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil",
           ca.OP_SINH: "sinh", ca.OP_COSH: "cosh", ca.OP_TANH: "tanh", ca.OP_ASINH: "asinh",
           ca.OP_ACOSH: "acosh", ca.OP_ATANH: "atanh", ca.OP_ERF: "erf", ca.OP_SIGN: "smic_sign",
           ca.OP_LOG1P: "log1p", ca.OP_EXPM1: "expm1"}
-_LIBM2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax",
-          ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod", ca.OP_COPYSIGN: "copysign",
+_LIBM2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod", ca.OP_COPYSIGN: "copysign",
           ca.OP_HYPOT: "hypot"}
 
 
@@ -108,6 +122,10 @@ def _body(fn: ca.Function, width: int) -> list[str]:
         elif op == ca.OP_IF_ELSE_ZERO:
             # (c ? y : 0): y where c != 0 (NaN counts as true, as in C), +0.0 elsewhere
             out.append(f"w{o[0]} = SMIC_SELECT(w{i[0]} != 0., w{i[1]});")
+        elif op in _VEC1:
+            out.append(f"w{o[0]} = {_VEC1[op].format(W=width)}(w{i[0]});")
+        elif op in _VEC2:
+            out.append(f"w{o[0]} = {_VEC2[op].format(W=width)}(w{i[0]}, w{i[1]});")
         elif op in _LIBM1:
             out.append(f"SMIC_MAP1(w{o[0]}, {_LIBM1[op]}, w{i[0]});")
         elif op in _LIBM2:
@@ -134,6 +152,7 @@ typedef long long smic_m8 __attribute__((vector_size(64)));
 #define SMIC_STORE(p, v) memcpy((p), &(v), sizeof(v))
 /* CasADi's casadi_sign */
 static inline double smic_sign(double x) { return x < 0 ? -1 : x > 0 ? 1 : x; }
+""" + vmath.vector_constants() + r"""
 #endif
 """
 
@@ -157,13 +176,15 @@ _WIDTH_MACROS = r"""
 """
 
 
-def _clones(width: int, clones: bool) -> str:
-    clones = _CLONES.get(width) if clones else None
-    if not clones:
-        return ""
-    quoted = ", ".join(f'"{c}"' for c in clones)
-    return (f"#if defined(__x86_64__) && defined(__GNUC__) && !defined(SMIC_NO_CLONES)\n"
-            f"__attribute__((target_clones({quoted})))\n#endif\n")
+def _target(width: int, on: bool) -> str:
+    """``SMIC_TARGET``: the width's instruction set as a function attribute (or nothing)."""
+    isa = _TARGETS.get(width) if on else None
+    if not isa:
+        return "#undef SMIC_TARGET\n#define SMIC_TARGET\n"
+    return ("#undef SMIC_TARGET\n"
+            "#if defined(__x86_64__) && defined(__GNUC__) && !defined(SMIC_NO_CLONES)\n"
+            f'#define SMIC_TARGET __attribute__((target("{isa}")))\n'
+            "#else\n#define SMIC_TARGET\n#endif\n")
 
 
 def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
@@ -178,8 +199,8 @@ def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
     widths : sequence of int
         Lane widths, each one of :data:`WIDTHS`.
     clones : bool
-        AVX-512 / AVX2 / portable bodies per width chosen at load time (the built-ins);
-        False: one body per width, for the flags the file is compiled with
+        Each width for its instruction set by a ``target`` attribute (the built-ins: width 8
+        AVX-512F, 4 AVX2, 2 the baseline); False: for the flags the file is compiled with
         (``smic.compile.LANE_TARGET_FLAGS``; user models).
 
     Returns
@@ -194,13 +215,15 @@ def lane_c(functions: list[ca.Function], prefix_banner: str = "", widths=WIDTHS,
         raise ValueError(f"widths = {list(widths)!r}: expected one or more of {list(WIDTHS)}")
     for width in widths:
         c.append(_WIDTH_MACROS.format(W=width, splat=", ".join(["(c)"] * width)))
+        c.append(_target(width, clones))
+        c.append(vmath.vector_c(width))
         for fn in functions:
             sym = lane_symbol(fn.name(), width)
             nw = fn.sz_w()
             body = _body(fn, width)
             sig = f"int {sym}(const double** arg, double** res, int* iw, double* w, int mem)"
             c += [f"/* lane form ({width} runs per call) of {fn.name()}: {fn.n_instructions()} "
-                  "SX instructions */", _clones(width, clones) + sig + " {",
+                  "SX instructions */", "SMIC_TARGET " + sig + " {",
                   "  (void)iw; (void)w; (void)mem;"]
             if nw:
                 c.append("  SMIC_V " + ", ".join(f"w{j}" for j in range(nw)) + ";")

@@ -16,7 +16,7 @@ import numpy as np
 
 import smic
 
-from . import BENCH, ROOT, bound, cppbench, machine, scaling, sweep_tax
+from . import BENCH, ROOT, bound, cppbench, lanes, machine, scaling, sweep_tax
 from .timing import measure, paired
 
 #: issue 6's targets on this machine (ratios from one run; absolute ns as orientation)
@@ -323,6 +323,7 @@ def evaluate_targets(out) -> list:
                      "evidence": f"1-step simulate() {sc['cpu_median']:.1f} us median CPU minus "
                                  f"one RK4 step"})
     rows += sweep_tax.target_rows(out)
+    rows += lanes.target_rows(out)
     return rows + scaling.targets(out)
 
 
@@ -340,6 +341,7 @@ def run_all(s: Settings, command: str = "") -> dict:
     bound.run(s, out)
     sweep_tax.run(s, out)
     scaling.run(s, out)
+    lanes.run(s, out)
     out["machine"]["load_avg_end"] = machine.load()
     out["targets"] = evaluate_targets(out)
     return out
