@@ -102,15 +102,18 @@ def test_model2_lanes_equal_single_runs_bitwise():
 def test_user_model_lanes_equal_single_runs_bitwise(arm3_lanes):
     width = int(_core.native_lane_width())
     assert list(_core.get_model(arm3_lanes.name).lane_widths) == [width]
-    # every closed-loop variant has its lane form: the stages and the samples (*_aux); the
-    # build-time specialisations have none (the lane stepper runs their parents: same values)
+    # every closed-loop function has its lane form: the stages, the samples (*_aux) and the
+    # build-time specialisations' stages (not their predicates, evaluated once at reset)
     lanes = arm3_lanes.manifest["lanes"]
     assert lanes["widths"] == [width]
-    special = {n for sp in arm3_lanes.manifest["specialisations"] for n in sp["functions"]}
-    assert special and sorted(lanes["functions"]) == sorted(
+    assert arm3_lanes.manifest["specialisations"]
+    assert sorted(lanes["functions"]) == sorted(
         f["name"] for f in arm3_lanes.manifest["functions"]
-        if f["name"].startswith("cl_rhs") and f["name"] not in special)
+        if f["name"].startswith("cl_rhs") and not f["name"].endswith("_holds"))
     base = smic.load_config(EXAMPLES / "arm3_wall.toml").replace({"sim.record_every": 4})
+    # its gains are diagonal: the runs call the specialisation, so do the lanes (its lane form)
+    assert _core.stage_function(_core.get_model("arm3"),
+                                smic.prepare(base).options) == "cl_rhs_nominal_diag"
     points = [{"sim.t_final": 0.01}, {"sim.t_final": 0.2, "sim.dt": 0.02},  # too coarse: fails
               {"sim.t_final": 0.04, "sim.integrator": "heun"}, {"sim.t_final": 0.02},
               {"sim.t_final": 0.03, "controller.k_s": 1.0}, {"sim.t_final": 0.015},

@@ -123,13 +123,13 @@ def closed_loop_functions(terms: ModelTerms, S: Symbols) -> list[GenFunction]:
                                what + "; with the recorded channels", group=group,
                                lanes=True))  # lane form: the samples of W runs per call
     # build-time specialisations of the stage functions (variants.py): a stage function each
-    # (no *_aux twin and no lane form: the parent's give the same values) and its predicate,
+    # with its lane form (no *_aux twin: the parent's gives the same values) and its predicate,
     # both in the parent's variant group (held whenever the parent is)
     layout = controller_layout(d)
     group_of = {g.name: g.group for g in fns}
     for sp in SPECIALISATIONS:
         fns.append(GenFunction(sp.name, specialised_function(sp, stages[sp.parent], layout),
-                               f"{sp.parent} specialised: {sp.doc}", hot=True,
+                               f"{sp.parent} specialised: {sp.doc}", hot=True, lanes=True,
                                group=group_of[sp.parent]))
         fns.append(GenFunction(sp.holds_name, holds_function(sp, layout),
                                f"1 if pc meets the assumptions of {sp.name}, else 0",

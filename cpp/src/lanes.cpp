@@ -81,6 +81,13 @@ LaneStepper::LaneStepper(const Model& model, int width) : model_(model), width_(
     fn_aux_[v] = lane_form(model, aux, width);
     if (fn_aux_[v] >= 0 && !lane_shape(model, fn_aux_[v], aux, width)) fn_aux_[v] = -1;
   }
+  // a specialisation computes its parent's values bit for bit, so its lane form is only a
+  // faster way to the same lanes; without one (an older lane build) the parent's serves
+  for (const Specialisation& sp : model.specialisations) {
+    const int lane = lane_form(model, sp.f_stage, width);
+    if (lane >= 0 && lane_shape(model, lane, sp.f_stage, width))
+      fn_special_.emplace_back(sp.f_stage, lane);
+  }
   const std::size_t W = width, nx = model.nx;
   const FunctionEntry& s = model.functions[model.f_init];  // the closed-loop inputs
   for (int i = 0; i < 8; ++i) in_[i].assign(W * s.in_sizes[i], 0.0);
@@ -130,7 +137,7 @@ bool LaneStepper::stage(Data* const* d, const unsigned char* active, bool new_ti
   for (int i = 0; i < 8; ++i) arg[i] = in_[i].data();
   arg[0] = xin;
   double* res[1] = {kout};
-  return model_.functions[fn_[variant_]].eval(arg, res, nullptr, nullptr, 0) == 0;
+  return model_.functions[stage_fn_].eval(arg, res, nullptr, nullptr, 0) == 0;
 }
 
 bool LaneStepper::eval_aux(Data* const* d, const unsigned char* want) {
@@ -187,6 +194,16 @@ void LaneStepper::step(Data* const* d, const unsigned char* active) {
   }
   if (first < 0) return;
   variant_ = rhs_variant(*d[first]);
+  // the specialised lane form when every active lane's run calls that specialisation (its
+  // reset chose it: stage_function), else the variant's general one (the same values)
+  stage_fn_ = fn_[variant_];
+  const int fs = d[first]->f_stage;
+  for (const auto& [scalar, lane] : fn_special_) {
+    if (scalar != fs) continue;
+    bool all = true;
+    for (int l = 0; l < W && all; ++l) all = !on[l] || d[l]->f_stage == fs;
+    if (all) stage_fn_ = lane;
+  }
   const Integrator integ = d[first]->integrator;
   // the lanes' state and constants of this step, interleaved; the step factors per element
   // ([i * W + l]: lane l's 0.5 h, h, h / 6), so each RK combination is one flat loop the

@@ -13,6 +13,7 @@
 // scalar run bit for bit (tests/test_lanes.py).
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include "smic/data.hpp"
@@ -66,6 +67,8 @@ class LaneStepper {
   int width_;
   int fn_[3] = {-1, -1, -1};      // lane forms of f_rhs[v]
   int fn_aux_[3] = {-1, -1, -1};  // lane forms of f_rhs_aux[v] (-1: scalar sampling)
+  // lane forms of the build-time specialisations: {scalar stage function, its lane form}
+  std::vector<std::pair<int, int>> fn_special_;
   std::vector<double> in_[8];     // lane-interleaved inputs [k * W + l]
   std::vector<double> x_, xs_, k_[4];  // interleaved state, stage state, stage derivatives
   std::vector<double> hv_[3];     // interleaved 0.5 h, h, h / 6 of each lane's step
@@ -74,6 +77,7 @@ class LaneStepper {
   std::vector<unsigned char> ok_;
   std::vector<unsigned char> const_ref_, const_road_;  // per lane: inputs constant in t (load)
   int variant_ = 0;
+  int stage_fn_ = -1;  // the lane form this step calls: fn_[variant_] or a specialisation's
 };
 
 }  // namespace smic
