@@ -119,8 +119,7 @@ void BatchJob::fail_worker(const char* what) {
 
 int BatchJob::lane_key(std::size_t i) const {
   const RunOptions& o = runs_[i].options;
-  const int variant = o.plant == PlantVariant::kRigid ? 1 : (o.nominal ? 2 : 0);
-  return 3 * static_cast<int>(o.integrator) + variant;
+  return 3 * static_cast<int>(o.integrator) + stage_variant(o.plant, o.nominal);  // model.hpp
 }
 
 void BatchJob::work() {
