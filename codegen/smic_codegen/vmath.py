@@ -23,9 +23,10 @@ correctly rounded reference, checked by ``tests/codegen/test_vmath.py``: < 1 ulp
 is NaN, else ``x < y ? x : y`` (on a tie, also of ``-0.0`` and ``+0.0``, ``y``), which is what
 glibc's x86-64 ``fmin`` returns; written here so that the rule does not depend on the libm.
 
-No FMA contraction: the lane file is compiled with ``-ffp-contract=off``; the scalar files at
-the default ``-march`` have no FMA to contract to (a scalar build with FMA would contract and
-differ from the lanes: the same caveat as for the rest of the generated code).
+No FMA contraction: the lane file and the stage units' instruction-set tiers
+(:data:`smic_codegen.sources.ISA_FLAGS`) are compiled with ``-ffp-contract=off``; the baseline
+scalar files have no FMA to contract to (a build that contracted would differ from the others:
+``tests/test_isa.py`` shows it).
 """
 
 from __future__ import annotations
@@ -101,10 +102,17 @@ _SCALAR = r"""
 #define SMIC_VMATH_SCALAR
 /* smic_codegen.vmath: sin, cos, fmin, fmax, the same operations as the lane forms' */
 #include <string.h>
+/* always inlined: sin and cos of one angle then share one reduction (CSE), and no call
+   clobbers the caller's vector registers in the middle of a stage function */
+#if defined(__GNUC__)
+#define SMIC_SINLINE static inline __attribute__((always_inline))
+#else
+#define SMIC_SINLINE static inline
+#endif
 """ + _CONSTANTS + _TRIG.format(
-    S="", T="double", Q="int", INLINE="static inline",
+    S="", T="double", Q="int", INLINE="SMIC_SINLINE",
     QUAD="{ long long bits_; memcpy(&bits_, &big, sizeof bits_); *q = (int)(bits_ & 3); }") + r"""
-static inline double smic_sin(double x) {
+SMIC_SINLINE double smic_sin(double x) {
   double kc;
   int q;
   const double ks = smic_trig_k(x, &kc, &q);
@@ -113,7 +121,7 @@ static inline double smic_sin(double x) {
   if (x == 0.0) return x;  /* sin(-0) = -0 (the reduction's sum gives +0) */
   return (q & 2) ? -s : s;
 }
-static inline double smic_cos(double x) {
+SMIC_SINLINE double smic_cos(double x) {
   double kc;
   int q;
   const double ks = smic_trig_k(x, &kc, &q);
