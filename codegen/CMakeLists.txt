@@ -30,17 +30,33 @@ if(SMIC_LANES)
 endif()
 message(STATUS "smic: lane forms of the built-ins ${SMIC_LANES} (widths ${SMIC_LANE_WIDTHS})")
 
+# Instruction-set tiers of the stage units (smic_codegen/sources.py "Instruction-set tiers"): a
+# twin of every stage unit per tier, the core calls the best one the CPU has (same bits: no FMA
+# contraction).  Default: x86-64-v3 and -v4 where the compiler knows them (GCC >= 11, Clang >= 12)
+# on x86-64; none elsewhere.  -DSMIC_ISA_TIERS="" builds the baseline alone.
+include(CheckCCompilerFlag)
+set(_tiers_default "")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  check_c_compiler_flag("-march=x86-64-v4" SMIC_HAVE_MARCH_V4)
+  if(SMIC_HAVE_MARCH_V4)
+    set(_tiers_default "x86-64-v3,x86-64-v4")
+  endif()
+endif()
+set(SMIC_ISA_TIERS "${_tiers_default}" CACHE STRING
+    "Instruction-set tiers of the built-ins' stage units (comma-separated; empty: baseline only)")
+set(_tiers_arg "--isa-tiers=${SMIC_ISA_TIERS}")
+message(STATUS "smic: stage-unit ISA tiers '${SMIC_ISA_TIERS}'")
+
 file(GLOB_RECURSE _codegen_py CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/smic_codegen/*.py")
-# The C files and their flags come from the generator (smic_codegen/sources.py, no CasADi): the
-# stage functions at -O2 -fno-math-errno, the rest at -Og -fno-math-errno, the same flags as
-# smic.compile_model uses for user models, so a built-in re-described as a user model runs
-# bitwise identically.  -O3 buys nothing for the long straight-line CasADi code (callgrind: the
-# same instruction count for model 1, bench/README.md) and compiles slower; -fno-math-errno lets
-# GCC inline sqrt and merge sin/cos of one angle into sincos.  It does not touch NaN/Inf
+# The C files and their flags come from the generator (smic_codegen/sources.py UNIT_FLAGS, no
+# CasADi): the stage functions at -O3 -fno-math-errno, the rest at -Og -fno-math-errno, the same
+# flags as smic.compile_model uses for user models, so a built-in re-described as a user model
+# runs bitwise identically.  -fno-math-errno lets GCC inline sqrt; it does not touch NaN/Inf
 # semantics (unlike -ffast-math), so divergence detection is unaffected.
 execute_process(
   COMMAND "${CMAKE_COMMAND}" -E env "PYTHONPATH=${_pypath}"
           "${Python_EXECUTABLE}" -m smic_codegen --out "${SMIC_GEN_DIR}" --list-sources ${_lanes_arg}
+          ${_tiers_arg}
   OUTPUT_VARIABLE _source_lines OUTPUT_STRIP_TRAILING_WHITESPACE
   RESULT_VARIABLE _rc ERROR_VARIABLE _err)
 if(NOT _rc EQUAL 0)
@@ -73,7 +89,7 @@ endforeach()
 add_custom_command(
   OUTPUT ${_outputs}
   COMMAND "${CMAKE_COMMAND}" -E env "PYTHONPATH=${_pypath}"
-          "${Python_EXECUTABLE}" -m smic_codegen --out "${SMIC_GEN_DIR}" ${_lanes_arg}
+          "${Python_EXECUTABLE}" -m smic_codegen --out "${SMIC_GEN_DIR}" ${_lanes_arg} ${_tiers_arg}
   DEPENDS ${_codegen_py}
   COMMENT "smic: generating model code with CasADi"
   VERBATIM)

@@ -457,5 +457,12 @@ def test_build_json_records_the_breakdown_and_the_cli_prints_it(cache, tiny_file
     assert "variant groups: nominal" in text and "codegen" in text
     for name in names:
         assert name in text
-    assert b["flags"]["smic_tiny_cl_nominal.c"][0] == "-O2"
+    assert b["flags"]["smic_tiny_cl_nominal.c"][0] == smic_compile.C_FLAGS[0]
+    # the stage unit carries this machine's instruction-set tier, the rest does not
+    tier = b["record"]["isa"]
+    assert tier == smic_compile._isa()
+    if tier != "baseline":
+        assert f"-march={tier}" in b["flags"]["smic_tiny_cl_nominal.c"]
+        assert "-ffp-contract=off" in b["flags"]["smic_tiny_cl_nominal.c"]
+    assert not any(f.startswith("-march") for f in b["flags"]["smic_tiny_terms1.c"])
     assert b["flags"]["smic_tiny_terms1.c"][0] == smic_compile.RARE_C_FLAGS[0]

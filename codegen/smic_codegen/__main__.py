@@ -19,6 +19,9 @@ def main(argv=None) -> int:
     ap.add_argument("--lane-widths", default=None,
                     help="with --lanes: comma-separated widths (default: all of "
                          "smic_codegen.lanes.WIDTHS; cmake -DSMIC_LANE_WIDTHS=...)")
+    ap.add_argument("--isa-tiers", default="",
+                    help="comma-separated instruction-set tiers of the stage units' twins "
+                         "(smic_codegen.sources.ISA_TIERS; cmake -DSMIC_ISA_TIERS=...)")
     ap.add_argument("--list", action="store_true", help="print the registered models and exit")
     ap.add_argument("--print-sources", action="store_true",
                     help="print the generated C sources, one per line (for CMake)")
@@ -26,6 +29,15 @@ def main(argv=None) -> int:
                     help="print, without generating, one line per C file of the models: "
                          "path|flags (for CMake; the files --out DIR would write)")
     a = ap.parse_args(argv)
+
+    def tiers(text):
+        from .sources import parse_tiers
+
+        try:
+            return parse_tiers(text)
+        except ValueError as e:
+            ap.error(f"--isa-tiers: {e}")
+
     if a.list:
         print("\n".join(MODELS))
         return 0
@@ -37,7 +49,7 @@ def main(argv=None) -> int:
         from .sources import planned_sources
 
         names = list(MODELS) if a.models == ["all"] else a.models
-        for path, flags in planned_sources(Path(a.out), names, a.lanes):
+        for path, flags in planned_sources(Path(a.out), names, a.lanes, tiers(a.isa_tiers)):
             print(f"{path}|{' '.join(flags)}")
         return 0
     unknown = [m for m in a.models if m != "all" and m not in MODELS]
@@ -52,7 +64,7 @@ def main(argv=None) -> int:
             widths = tuple(int(w) for w in a.lane_widths.split(","))
         except ValueError:
             ap.error(f"--lane-widths {a.lane_widths!r}: expected comma-separated integers")
-    sources = generate(a.out, a.models, lanes=a.lanes, widths=widths)
+    sources = generate(a.out, a.models, lanes=a.lanes, widths=widths, tiers=tiers(a.isa_tiers))
     if a.print_sources:
         print("\n".join(str(s) for s in sources))
     else:

@@ -30,10 +30,10 @@ from .channels import roles
 from .function_set import FunctionSet, build
 from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
-from .vmath import use_in_scalar_c
-from .sources import (TERMS_PARTS, VARIANT_GROUPS, check_groups, lanes_stem, model_units, stem,
-                      unit_name, units)
+from .sources import (TERMS_PARTS, VARIANT_GROUPS, check_groups, isa_suffix, lanes_stem,
+                      model_units, stem, unit_name, units)
 from .variants import SPECIALISATIONS
+from .vmath import use_in_scalar_c
 
 #: pinned code-generation options (acados convention); written to the manifest
 CODEGEN_OPTIONS = {"casadi_int": "int", "casadi_real": "double", "with_header": True,
@@ -79,6 +79,20 @@ def _dense_io(c_text: str) -> str:
     functions are always called with every pointer set (``cpp/src/step.cpp``, ``Model.evaluate``),
     so the hot files read and write them directly (codegen/CONVENTIONS.md)."""
     return _NULL_OUT.sub(r"\2", _NULL_IN.sub(r"arg[\1][\2];", c_text))
+
+
+def isa_symbol(symbol: str, tier: str) -> str:
+    """The symbol of ``symbol``'s twin for instruction-set tier ``tier``."""
+    return f"{symbol}_isa_{isa_suffix(tier)}"
+
+
+def _isa_twin(text: str, prefix: str, tier: str) -> str:
+    """A stage unit's C or header for ``tier``: the same text with every symbol of the model
+    (``prefix`` = ``smic_<name>_``) renamed by :func:`isa_symbol`, so that the unit and its
+    twins link into one library.  The unit is self-contained (only system headers), and the
+    renaming is the same in every occurrence, so the code is the same."""
+    pat = re.compile(r"\b(" + re.escape(prefix) + r"\w+)")
+    return pat.sub(lambda m: isa_symbol(m.group(1), tier), text)
 
 
 def _generate_c(directory: Path, stem: str, fns, dense_io: bool = False) -> tuple[str, str]:
@@ -231,13 +245,16 @@ def entry_offsets(manifest: dict) -> dict:
             "aux_sigma_min": index("sigma_min"), "pc_k_m": pc.get("k_m", -1)}
 
 
-def entry_c(name: str, manifest: dict, banner: str, stems) -> str:
+def entry_c(name: str, manifest: dict, banner: str, stems, isa_rows=()) -> str:
     """The model's entry file: its function table and manifest as a ``smic_model_entry``.
 
     Built-ins are linked statically and found through ``smic_<name>_model_entry``; a runtime
     model is compiled with ``-DSMIC_MODEL_SHARED`` into a shared library that also exports the
     version-tagged ``smic_model_entry_v<ABI>`` the core looks up with ``dlsym``.  ``stems``:
-    the model's other C files (their headers are included).
+    the model's other C files (their headers are included).  ``isa_rows``: ``(function, tier,
+    symbol)`` of the stage functions' instruction-set tiers, listed as ``<function>@<tier>``
+    (smic_codegen.sources, "Instruction-set tiers"); ``symbol`` is the twin's, or the function's
+    own when the stage unit itself was compiled for the tier.
     """
     lines = [banner.rstrip("\n"), f'#include "{ABI_HEADER}"',
              *[f'#include "{st}.h"' for st in stems],
@@ -268,6 +285,12 @@ def entry_c(name: str, manifest: dict, banner: str, stems) -> str:
             rows.append(f'  {{"{lane_name(fname, width)}", &{sym}, &{sym}_work, '
                         f'{len(f["inputs"])}, {len(f["outputs"])}, {sym}_in_sizes, '
                         f'{sym}_out_rows, {sym}_out_cols}},')
+    # the instruction-set tiers: the same inputs and outputs as the function
+    for fname, tier, sym in isa_rows:
+        f, base = by_name[fname], by_name[fname]["symbol"]
+        work = f"{base}_work" if sym == base else isa_symbol(f"{base}_work", tier)
+        rows.append(f'  {{"{fname}@{tier}", &{sym}, &{work}, {len(f["inputs"])}, '
+                    f'{len(f["outputs"])}, {base}_in_sizes, {base}_out_rows, {base}_out_cols}},')
     dm = manifest["dims"]
     offsets = ",\n".join(f"  .{k} = {v}" for k, v in entry_offsets(manifest).items())
     lines += [f"static const smic_function_entry smic_{name}_functions[] = {{", *rows, "};", "",
@@ -306,7 +329,8 @@ class GeneratedModel:
 
 
 def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
-                   groups=VARIANT_GROUPS) -> GeneratedModel:
+                   groups=VARIANT_GROUPS, tiers=(), compiled_for: str | None = None
+                   ) -> GeneratedModel:
     """Generate one model description into ``out/<name>/`` (closed-loop, terms, entry C +
     manifest).
 
@@ -325,6 +349,14 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
         The variant groups (:data:`smic_codegen.sources.VARIANT_GROUPS`) the library holds
         (default: all, as the built-ins); the closed-loop functions of the others are not
         emitted.
+    tiers : sequence of str
+        Instruction-set tiers (:data:`smic_codegen.sources.ISA_TIERS`) to write a twin of every
+        stage unit for (``cl_<g>_<suffix>.c``, the built-ins' portable build: the core calls
+        the best one the CPU has).
+    compiled_for : str, optional
+        The tier the stage units themselves are compiled for (a user model compiled on the
+        machine that runs it): the function table lists them as that tier, so that the core
+        refuses the library on a CPU without it.
 
     The manifest's ``content_hash`` covers the scalar code and the manifest without its
     ``lanes`` entry: the lane forms are equal to the scalar code bit for bit, so a model has
@@ -365,6 +397,23 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
     digest.update(json.dumps(manifest, sort_keys=True).encode())
     manifest["content_hash"] = digest.hexdigest()
     manifest["lanes"] = lanes_manifest(fs, lanes, groups)
+    # the stage units' instruction-set twins: the same text, renamed (after the hash: the
+    # same code whatever the tier)
+    if compiled_for is not None and tiers:
+        raise ValueError("generate_model: tiers (twins) and compiled_for exclude each other")
+    isa_rows = []
+    for u, kind in units(groups):
+        if kind != "stage":
+            continue
+        fnames = [f.name()[len(prefix):] for f in by_unit[u]]
+        if compiled_for is not None:
+            isa_suffix(compiled_for)  # names an unknown tier
+            isa_rows += [(fn, compiled_for, prefix + fn) for fn in fnames]
+        for t in tiers:
+            c_text, h_text = texts[stem(name, u)]
+            texts[f"{stem(name, u)}_{isa_suffix(t)}"] = (_isa_twin(c_text, prefix, t),
+                                                        _isa_twin(h_text, prefix, t))
+            isa_rows += [(fn, t, isa_symbol(prefix + fn, t)) for fn in fnames]
     stems = list(texts)
     if lanes:  # from the very Function objects the scalar C was generated from
         texts[lanes_stem(name)] = lane_c([renamed[n] for n in manifest["lanes"]["functions"]],
@@ -381,18 +430,21 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
         _write_if_changed(mdir / f"{st}.h", banner("unit " + st) + h_text)
     entry = mdir / f"smic_{name}_entry.c"
     _write_if_changed(entry, entry_c(name, manifest,
-                                     banner(f"hash {manifest['content_hash'][:16]}"), stems))
+                                     banner(f"hash {manifest['content_hash'][:16]}"), stems,
+                                     isa_rows))
     _write_if_changed(mdir / "manifest.json", json.dumps(manifest, indent=2) + "\n")
-    kinds = {mdir / f"{st}.c": kind for st, kind in model_units(name, groups, bool(lanes))}
+    kinds = {mdir / f"{st}.c": kind
+             for st, kind in model_units(name, groups, bool(lanes), tuple(tiers))}
     return GeneratedModel(name, mdir, list(kinds), manifest, kinds)
 
 
-def generate(out: str | Path, models=None, lanes: bool = False, widths=None) -> list[Path]:
+def generate(out: str | Path, models=None, lanes: bool = False, widths=None,
+             tiers=()) -> list[Path]:
     """Generate all (or the named) built-in models into ``out``; return the written C sources.
 
     ``lanes``: also their lane forms at every width of :data:`smic_codegen.lanes.WIDTHS` (or of
-    ``widths``), with
-    load-time clones (``cmake -DSMIC_LANES=ON``).
+    ``widths``), with load-time clones (``cmake -DSMIC_LANES=ON``).  ``tiers``: the stage units'
+    instruction-set twins (``cmake -DSMIC_ISA_TIERS=...``).
 
     Besides the per-model files, writes ``out/registry_table.inc``: the list of the built-ins'
     entry functions that ``cpp/src/registry.cpp`` includes.
@@ -402,7 +454,8 @@ def generate(out: str | Path, models=None, lanes: bool = False, widths=None) -> 
     names = list(MODELS) if not models or models == ["all"] else list(models)
     sources, decls, table = [], [], []
     for name in names:
-        g = generate_model(get(name), out, lanes=(widths or WIDTHS) if lanes else ())
+        g = generate_model(get(name), out, lanes=(widths or WIDTHS) if lanes else (),
+                           tiers=tiers)
         sources += g.sources
         decls.append(f"const smic_model_entry* smic_{name}_model_entry(void);")
         table.append(f"  &smic_{name}_model_entry,")

@@ -118,6 +118,10 @@ PYBIND11_MODULE(_core, m) {
   m.def("is_builtin_model", &smic::is_builtin_model, py::arg("name"));
   m.def("native_lane_width", &smic::native_lane_width,
         "The widest lanes this CPU runs natively: 8 with AVX-512F, 4 with AVX2, else 2.");
+  m.def("isa_tier", &smic::isa_tier,
+        "The highest instruction-set tier of the stage functions this process calls: the "
+        "CPU's ('baseline', 'x86-64-v3' or 'x86-64-v4'), capped by the environment variable "
+        "SMIC_ISA (ValueError if it names no tier).");
   m.def("auto_lane_width", &smic::auto_lane_width, py::arg("model"),
         "smic.sweep(lanes='auto'): the model's widest lane form the CPU runs natively, else 1.");
   m.attr("MODEL_ABI_VERSION") = SMIC_MODEL_ABI_VERSION;
@@ -144,6 +148,9 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("lane_widths", &smic::lane_widths,
                              "widths of the lane forms the model carries that this CPU runs "
                              "(each is compiled for its instruction set; empty: none)")
+      .def_readonly("isa", &smic::Model::isa,
+                    "instruction-set tier its stage functions run (smic_codegen.sources "
+                    "ISA_TIERS, or 'baseline')")
       .def_readonly("naux", &smic::Model::naux)
       .def_readonly("np", &smic::Model::np)
       .def_readonly("npc", &smic::Model::npc)

@@ -4,6 +4,7 @@
 #include <dlfcn.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -58,6 +59,81 @@ void expect_offset(const Model& m, const char* field, int value, int lo, int hi)
     bad_entry(m.name, std::string("entry offset ") + field + " = " + std::to_string(value) +
                           " outside [" + std::to_string(lo) + ", " + std::to_string(hi) +
                           ") (or -1: absent)");
+}
+
+// The instruction-set tiers of smic_codegen/sources.py ISA_TIERS, lowest first: a twin of a
+// stage function is listed as "<function>@<tier>" and performs its operations (no contraction).
+constexpr const char* kIsaTiers[] = {"baseline", "x86-64-v3", "x86-64-v4"};
+constexpr int kNumTiers = 3;
+
+int tier_index(const std::string& tier) {
+  for (int i = 0; i < kNumTiers; ++i)
+    if (tier == kIsaTiers[i]) return i;
+  return -1;
+}
+
+// the CPU's highest tier (the OS saving the registers included: __builtin_cpu_supports)
+int cpu_tier() {
+#if defined(__x86_64__) && defined(__GNUC__)
+#if (!defined(__clang__) && __GNUC__ >= 12) || (defined(__clang__) && __clang_major__ >= 18)
+  if (__builtin_cpu_supports("x86-64-v4")) return 2;
+  if (__builtin_cpu_supports("x86-64-v3")) return 1;
+#else
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+      __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512dq") &&
+      __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx2") &&
+      __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi2"))
+    return 2;
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+      __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2"))
+    return 1;
+#endif
+#endif
+  return 0;
+}
+
+// Point the stage functions at the best tier the process may call: each "<f>@<tier>" entry
+// replaces f's eval and work in a copy of the table.  An entry that is f itself means the
+// library's stage units were compiled for that tier alone (a user model): refused if the CPU
+// or SMIC_ISA does not allow the tier, as its code could not run.
+void select_tier(Model& m) {
+  const int allowed = tier_index(isa_tier());
+  std::vector<std::pair<int, int>> best;  // (function, its entry of the chosen tier)
+  int chosen = 0;
+  for (int i = 0; i < m.n_functions; ++i) {
+    const std::string fname = m.functions[i].name;
+    const std::size_t at = fname.find('@');
+    if (at == std::string::npos) continue;
+    const int tier = tier_index(fname.substr(at + 1));
+    const int base = m.find(fname.substr(0, at));
+    if (tier <= 0 || base < 0)
+      bad_entry(m.name, "function table entry " + fname + " names no function and tier "
+                        "(x86-64-v3, x86-64-v4) of this core");
+    const FunctionEntry &f = m.functions[i], &b = m.functions[base];
+    bool same = f.n_in == b.n_in && f.n_out == b.n_out && f.in_sizes == b.in_sizes &&
+                f.out_rows == b.out_rows && f.out_cols == b.out_cols && f.eval && f.work;
+    if (!same) bad_entry(m.name, fname + ": not the inputs and outputs of " + b.name);
+    if (f.eval == b.eval && tier > allowed)
+      throw std::runtime_error(
+          "model " + m.name + ": its library was compiled for " + kIsaTiers[tier] +
+          " and this process may call only " + kIsaTiers[allowed] +
+          " (the CPU, or the environment variable SMIC_ISA): compile it here, "
+          "smic.compile_model(..., force=True)");
+    if (tier > allowed || tier < chosen) continue;
+    if (tier > chosen) best.clear();
+    chosen = tier;
+    best.emplace_back(base, i);
+  }
+  m.isa = kIsaTiers[chosen];
+  if (best.empty()) return;
+  auto table = std::make_shared<std::vector<FunctionEntry>>(m.functions,
+                                                            m.functions + m.n_functions);
+  for (const auto& [base, twin] : best) {
+    (*table)[base].eval = m.functions[twin].eval;
+    (*table)[base].work = m.functions[twin].work;
+  }
+  m.functions = table->data();
+  m.tier_table = std::move(table);
 }
 
 Model build_model(const ModelEntry& e, const std::string& library) {
@@ -160,6 +236,7 @@ Model build_model(const ModelEntry& e, const std::string& library) {
       m.specialisations.push_back(s);
     }
   }
+  select_tier(m);
   m.f_init = expect_function(m, "cl_init", cl_in, {m.m});
   m.f_qdot = expect_function(m, "qdot", {m.nq, m.nv, m.np}, {m.nq});
   // the zero-order hold reads u from the aux channels: it is required
@@ -224,6 +301,18 @@ std::string content_hash(const std::string& manifest) {
   return pos == std::string::npos ? manifest : manifest.substr(pos + key.size(), 64);
 }
 }  // namespace
+
+std::string isa_tier() {
+  const int cpu = cpu_tier();
+  const char* env = std::getenv("SMIC_ISA");
+  if (!env || !*env) return kIsaTiers[cpu];
+  const int cap = tier_index(env);
+  if (cap < 0)
+    throw std::invalid_argument(std::string("environment variable SMIC_ISA = '") + env +
+                                "': expected baseline, x86-64-v3 or x86-64-v4 (the highest "
+                                "instruction-set tier of the stage functions), or unset");
+  return kIsaTiers[std::min(cap, cpu)];
+}
 
 int Model::find(const std::string& fname) const {
   for (int i = 0; i < n_functions; ++i)

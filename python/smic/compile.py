@@ -62,7 +62,8 @@ from .exceptions import ConfigError, SmicError
 from .models import Model, register_loaded
 
 # casadi-free: the file plan of the generator (cache keys are computed without CasADi)
-from smic_codegen.sources import DEFAULT_GROUPS, UNIT_FLAGS, VARIANT_GROUPS  # noqa: E402
+from smic_codegen.sources import (DEFAULT_GROUPS, ISA_FLAGS, UNIT_FLAGS,  # noqa: E402
+                                   VARIANT_GROUPS)
 
 log = logging.getLogger("smic.compile")
 
@@ -211,9 +212,23 @@ def _lane_target() -> dict:
     return {"width": width, "flags": [*LANE_FLAGS, *LANE_TARGET_FLAGS[width]]}
 
 
+def _isa() -> str:
+    """The instruction-set tier a user model's stage units are compiled for: this machine's
+    (``_core.isa_tier()``: the CPU's, capped by ``SMIC_ISA``; smic_codegen.sources
+    "Instruction-set tiers").  In the cache key (through the flags), so a CPU of another tier
+    builds its own entry, and the core refuses the library where its tier cannot run."""
+    if platform.machine().lower() not in ("x86_64", "amd64"):  # the tiers are x86-64's
+        return "baseline"
+    try:
+        return str(_core.isa_tier())
+    except ValueError as exc:  # SMIC_ISA names no tier
+        raise ConfigError(str(exc)) from None
+
+
 def _unit_flags() -> dict:
-    """Flags per kind of C file (as compiled: C_FLAGS / RARE_C_FLAGS, e.g. patched by a test)."""
-    return {"stage": tuple(C_FLAGS), "rare": tuple(RARE_C_FLAGS)}
+    """Flags per kind of C file (as compiled: C_FLAGS / RARE_C_FLAGS, e.g. patched by a test;
+    the stage units with their instruction-set tier's, :func:`_isa`)."""
+    return {"stage": (*C_FLAGS, *ISA_FLAGS[_isa()]), "rare": tuple(RARE_C_FLAGS)}
 
 
 def build_key(spec, lanes: bool = False, variants=DEFAULT_GROUPS) -> tuple[str, dict]:
@@ -232,6 +247,7 @@ def build_key(spec, lanes: bool = False, variants=DEFAULT_GROUPS) -> tuple[str, 
         "abi": int(_core.MODEL_ABI_VERSION),
         "smic": _smic_version(),
         "variants": list(_groups(variants)),
+        "isa": _isa(),
     }
     if lanes:
         record["lanes"] = _lane_target()
@@ -415,7 +431,8 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> d
         lane = record.get("lanes")
         gen = generate_model(SpecDescription(spec), tmp / "src",
                              lanes=(lane["width"],) if lane else (), clones=False,
-                             groups=record["variants"])
+                             groups=record["variants"],
+                             compiled_for=None if record["isa"] == "baseline" else record["isa"])
     except (ValueError, KeyError, TypeError) as exc:
         raise ConfigError(f"model {spec.name}: code generation failed: {exc}") from exc
     t_gen = time.perf_counter() - t0

@@ -156,6 +156,9 @@ class Model:
         self.content_hash = mf["content_hash"]
         #: shared library of a user model ("" for a built-in)
         self.library = core_model.library
+        #: instruction-set tier its stage functions run: "baseline", "x86-64-v3" or "x86-64-v4"
+        #: (the same bits at every tier; SMIC_ISA caps it, docs/user-models.md)
+        self.isa = core_model.isa
         self.builtin = _core.is_builtin_model(self.name) and not self.library
 
     @property

@@ -26,7 +26,9 @@ def provenance(model, cfg) -> dict:
         ``numpy_version``, ``python_version``, ``platform``; ``model``, ``model_hash`` (the
         manifest's content hash); ``core_compiler`` and ``core_flags`` (the C++ core),
         ``model_compiler`` and ``model_flags`` (the model's generated C: the build's for a
-        built-in, the cache entry's for a user model); ``integrator``, ``step_s`` (``sim.dt``,
+        built-in, the cache entry's for a user model), ``model_isa`` (the instruction-set tier
+        its stage functions ran: ``baseline``, ``x86-64-v3`` or ``x86-64-v4``, see
+        ``SMIC_ISA``); ``integrator``, ``step_s`` (``sim.dt``,
         the integration step [s]), ``record_every``, ``sample_interval_s`` (the spacing of the
         recorded samples, ``step_s * record_every`` [s]), ``control_period_s`` (0: the control
         law at every stage) and ``t_final_s``.
@@ -58,6 +60,9 @@ def provenance(model, cfg) -> dict:
         "core_flags": build["cxx_flags"],
         "model_compiler": model_compiler,
         "model_flags": model_flags,
+        # the instruction-set tier its stage functions ran (smic_codegen.sources): the same bits
+        # at every tier, but a different speed
+        "model_isa": model.isa,
         "integrator": cfg.sim.integrator,
         "step_s": cfg.sim.dt,
         "record_every": cfg.sim.record_every,

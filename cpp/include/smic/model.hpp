@@ -1,6 +1,7 @@
 // smic: constant model description (dims, generated function table, names, defaults).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,12 @@ struct Model {
   int pc_k_m = -1;         // offset of k_m in pc (the DLS check)
   const FunctionEntry* functions = nullptr;  // table of generated functions
   int n_functions = 0;
+  // the copy of the library's table `functions` points to when the stage functions call an
+  // instruction-set tier (registry.cpp; shared: copies of a Model keep the pointer valid)
+  std::shared_ptr<const std::vector<FunctionEntry>> tier_table;
+  // the instruction-set tier the stage functions run ("baseline", "x86-64-v3", "x86-64-v4":
+  // smic_codegen/sources.py ISA_TIERS)
+  std::string isa = "baseline";
   // indices of the hot-path functions in `functions`
   // -1: not in this library (validate() refuses a run that needs it, naming the function)
   int f_rhs[3] = {-1, -1, -1};      // kStageFunctions: cl_rhs, cl_rhs_rigid, cl_rhs_nominal
@@ -78,6 +85,11 @@ struct Model {
   /// Number of channels recorded per sample: state then aux.
   int nchan() const { return nx + naux; }
 };
+
+/// The highest instruction-set tier of the stage functions this process may call: the CPU's
+/// ("baseline", "x86-64-v3" or "x86-64-v4"), capped by the environment variable SMIC_ISA.
+/// @throws std::invalid_argument if SMIC_ISA names no tier (the message lists them).
+std::string isa_tier();
 
 /// Names of the registered models, in registration order.
 std::vector<std::string> list_models();
