@@ -10,9 +10,13 @@ written here, from ONE template (:data:`_TRIG`) instantiated for ``double`` and 
 vector type: the same IEEE operations in the same order, so the same bits.  Only the selects
 (quadrant, out-of-range fallback) are spelled per type, and they select, never compute.
 
-``smic_sin`` / ``smic_cos``: the argument reduction ``r = x - n pi/2`` as a double-double with
-``pi/2`` in four pieces (the three products with the 33-bit pieces are exact for
-``|n| < 2^20``; TwoSum of each subtraction), then the polynomial kernels of FreeBSD's
+``smic_sin`` / ``smic_cos``: the argument reduction ``r = x - n pi/2`` as a double-double,
+FreeBSD's ``e_rem_pio2.c`` way: one step with ``pi/2`` in two pieces (86 bits) where ``r``
+keeps 16 bits of ``x``'s magnitude (every argument of a robot's joint angles but those next to
+a multiple of pi/2), else ``pi/2`` in four pieces (the three products with the 33-bit pieces
+exact for ``|n| < 2^20``; TwoSum of each subtraction); the choice depends on ``x`` alone, so
+scalar and lanes take the same (the short step is on every stage function's critical path:
+model 1's RK4 step -11 %).  Then the polynomial kernels of FreeBSD's
 ``k_sin.c`` / ``k_cos.c`` (fdlibm, Sun Microsystems, freely redistributable) on ``[-pi/4,
 pi/4]`` with the tail.  For ``|x| > SMIC_TRIG_MAX`` (2^16 rad) and NaN the scalar libm is
 called (per lane in the lane forms): there is one rule for both.  Accuracy against a
@@ -45,6 +49,7 @@ _CONSTANTS = r"""
 #define SMIC_INVPIO2 0x1.45f306dc9c883p-1
 #define SMIC_TOINT 0x1.8p52
 #define SMIC_PIO2_1 0x1.921fb54400000p+0
+#define SMIC_PIO2_1T 0x1.0b4611a626331p-34
 #define SMIC_PIO2_2 0x1.0b4611a600000p-34
 #define SMIC_PIO2_3 0x1.3198a2e000000p-69
 #define SMIC_PIO2_3T 0x1.b839a252049c1p-104
@@ -65,11 +70,9 @@ _CONSTANTS = r"""
 # THE arithmetic of sin and cos, for any type T (double or a lane vector of doubles); {S} is
 # the name suffix, {T} the type, {QUAD} sets `q` (the quadrant n mod 4 of `big`, per type).
 _TRIG = r"""
-/* r = x - n pi/2 (n = rint(x 2/pi)) as y0 + y1, then ks ~ sin r, kc ~ cos r */
-{INLINE} {T} smic_trig_k{S}({T} x, {T}* kc, {Q}* q) {{
-  const {T} big = x * SMIC_INVPIO2 + SMIC_TOINT;  /* n in the low mantissa bits */
-  const {T} fn = big - SMIC_TOINT;
-  {QUAD}
+/* the long reduction, valid for every |n| < 2^20: r = x - n pi/2 as y0 + y1 with pi/2 in four
+   pieces (the products with the 33-bit pieces exact, TwoSum of each subtraction) */
+{INLINE} void smic_reduce_long{S}({T} x, {T} fn, {T}* r0, {T}* r1) {{
   const {T} a = x - fn * SMIC_PIO2_1;              /* exact (Sterbenz) */
   const {T} b = fn * SMIC_PIO2_2;                  /* exact */
   const {T} s1 = a - b;                            /* TwoSum(a, -b) */
@@ -80,8 +83,22 @@ _TRIG = r"""
   const {T} c1 = s2 - s1;
   const {T} e2 = (s1 - (s2 - c1)) - (c + c1);
   const {T} tail = (e1 + e2) - fn * SMIC_PIO2_3T;
-  const {T} y0 = s2 + tail;                        /* Fast2Sum(s2, tail) */
-  const {T} y1 = tail - (y0 - s2);
+  *r0 = s2 + tail;                                 /* Fast2Sum(s2, tail) */
+  *r1 = tail - (*r0 - s2);
+}}
+/* r = x - n pi/2 (n = rint(x 2/pi)) as y0 + y1, then ks ~ sin r, kc ~ cos r.  The reduction
+   is FreeBSD's e_rem_pio2.c: one step with pi/2 = PIO2_1 + PIO2_1T (86 bits; error about
+   |n| 2^-86) where r keeps at least 16 bits of x's magnitude, else the long one.  Which one
+   depends on x alone, so every type takes the same for the same x: the same bits. */
+{INLINE} {T} smic_trig_k{S}({T} x, {T}* kc, {Q}* q) {{
+  const {T} big = x * SMIC_INVPIO2 + SMIC_TOINT;  /* n in the low mantissa bits */
+  const {T} fn = big - SMIC_TOINT;
+  {QUAD}
+  const {T} a = x - fn * SMIC_PIO2_1;              /* exact (Sterbenz) */
+  const {T} t1 = fn * SMIC_PIO2_1T;
+  {T} y0 = a - t1;
+  {T} y1 = (a - y0) - t1;
+  {LONG}
   /* FreeBSD k_sin.c (iy = 1) and k_cos.c */
   const {T} z = y0 * y0;
   const {T} w = z * z;
@@ -111,7 +128,8 @@ _SCALAR = r"""
 #endif
 """ + _CONSTANTS + _TRIG.format(
     S="", T="double", Q="int", INLINE="SMIC_SINLINE",
-    QUAD="{ long long bits_; memcpy(&bits_, &big, sizeof bits_); *q = (int)(bits_ & 3); }") + r"""
+    QUAD="{ long long bits_; memcpy(&bits_, &big, sizeof bits_); *q = (int)(bits_ & 3); }",
+    LONG="if (!(fabs(y0) >= fabs(x) * 0x1p-16)) smic_reduce_long(x, fn, &y0, &y1);") + r"""
 SMIC_SINLINE double smic_sin(double x) {
   double kc;
   int q;
@@ -206,7 +224,15 @@ def vector_c(width: int) -> str:
     ``smic_v<width>`` / ``smic_m<width>`` of the lane prelude; ``SMIC_TARGET`` defined)."""
     trig = _TRIG.format(S=f"_v{width}", T=f"smic_v{width}", Q=f"smic_m{width}",
                         INLINE="SMIC_VINLINE SMIC_TARGET",
-                        QUAD=f"*q = (smic_m{width})big & 3;")
+                        QUAD=f"*q = (smic_m{width})big & 3;",
+                        LONG=(f"const smic_m{width} far_ = ~(smic_fabs_v{width}(y0) >= "
+                              f"smic_fabs_v{width}(x) * 0x1p-16);\n"
+                              f"  if (smic_any{width}(far_)) {{\n"
+                              f"    smic_v{width} l0_, l1_;\n"
+                              f"    smic_reduce_long_v{width}(x, fn, &l0_, &l1_);\n"
+                              f"    y0 = smic_sel{width}(far_, l0_, y0);\n"
+                              f"    y1 = smic_sel{width}(far_, l1_, y1);\n"
+                              f"  }}"))
     fabs = _FABS.format(W=width, zeros=", ".join(["-0.0"] * width))
     return fabs + _VECTOR.format(W=width, TRIG=trig)
 

@@ -149,7 +149,17 @@ void reset(const Model& model, Data& d, const double* x0) {
   for (int i = 0; i < m; ++i) d.x[nqv + i] = d.k1[i];
 }
 
-Status step(const Model& model, Data& d) {
+// The RK combinations stay scalar: the stage functions write k with 8-byte stores, and a
+// vectorised loop reading it right after with 16-byte loads stalls on every failed
+// store-to-load forward (perf: the three loops were most of `step`'s own time).  The same
+// operations element by element either way, so the same bits.
+#if defined(__GNUC__) && !defined(__clang__)
+#define SMIC_SCALAR_LOOPS __attribute__((optimize("no-tree-vectorize")))
+#else
+#define SMIC_SCALAR_LOOPS
+#endif
+
+SMIC_SCALAR_LOOPS Status step(const Model& model, Data& d) {
   const int n = model.nx;
   const double h = d.dt, t = d.t;
   if (!begin_step(model, d)) goto eval_error;

@@ -96,6 +96,10 @@ def test_sin_cos_within_one_ulp_and_a_wrong_constant_fails(tmp_path):
                                    "#define SMIC_S3 -0x1.a01a019000000p-13")
     assert bad != vmath.scalar_c()
     assert _max_ulps(_lib(tmp_path, bad)) > 1.0
+    # ... and the long reduction is needed: the short one alone fails next to multiples of pi/2
+    short = vmath.scalar_c().replace("fabs(y0) >= fabs(x) * 0x1p-16", "1")
+    assert short != vmath.scalar_c()
+    assert _max_ulps(_lib(tmp_path, short)) > 1.0
 
 
 def test_fmin_fmax_follow_c99_with_the_tie_to_y(tmp_path):
