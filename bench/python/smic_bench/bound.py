@@ -120,6 +120,7 @@ def _callgrind_total(exe, fixture, steps: int, out: Path) -> tuple[int, dict]:
                    capture_output=True)
     total = int(re.search(r"^summary: (\d+)", out.read_text(), re.M).group(1))
     parts = {"generated": 0, "libm": 0, "core": 0}
+    tiers = set()
     ann = subprocess.run(["callgrind_annotate", str(out)], capture_output=True, text=True).stdout
     for line in ann.splitlines():
         m = re.match(r"\s*([\d,]+) \([\s\d.]+%\)\s+(\S+)", line)
@@ -128,10 +129,14 @@ def _callgrind_total(exe, fixture, steps: int, out: Path) -> tuple[int, dict]:
         n, where = int(m.group(1).replace(",", "")), m.group(2)
         if "smic_model" in where or re.search(r":smic_\w+_(cl_|hot)", where):
             parts["generated"] += n
+            if re.search(r"_cl_rhs\w*", where):  # the stage functions' tier (emit.isa_symbol)
+                t = re.search(r"_isa_(v\d)\b", where)
+                tiers.add(f"x86-64-{t.group(1)}" if t else "baseline")
         elif "libm" in line or "ieee754" in where or "/fpu/" in where:
             parts["libm"] += n
         elif "smic::" in where:
             parts["core"] += n
+    parts["tiers"] = sorted(tiers)
     return total, parts
 
 
@@ -141,9 +146,13 @@ def callgrind_step(exe, fixture, steps: int, workdir: Path) -> dict:
         return {"skipped": "valgrind not on PATH"}
     t1, p1 = _callgrind_total(exe, fixture, steps, workdir / "cg1.out")
     t2, p2 = _callgrind_total(exe, fixture, 2 * steps, workdir / "cg2.out")
+    tiers = p2.pop("tiers")
+    p1.pop("tiers")
     per = {k: (p2[k] - p1[k]) / steps for k in p1}
     per["other"] = (t2 - t1) / steps - sum(per.values())
-    return {"instructions": (t2 - t1) / steps, "by_part": per, "steps": [steps, 2 * steps]}
+    # valgrind has no AVX-512: under it the core calls at most the x86-64-v3 twin
+    return {"instructions": (t2 - t1) / steps, "by_part": per, "steps": [steps, 2 * steps],
+            "tiers": tiers}
 
 
 def _sx_arith(f) -> int:
@@ -173,7 +182,7 @@ def run(s, out: dict) -> None:
         stage = _core.stage_function(_core.get_model(name), run_in.options)
         fns = {g.name: g.fn for g in function_set.build(registry.get(name)).functions}
         general = "cl_rhs_nominal" if run_in.nominal else "cl_rhs"
-        r = {"scenario": scen, "stage_function": stage,
+        r = {"scenario": scen, "stage_function": stage, "isa": _core.get_model(name).isa,
              "sx": {"stage": 4 * fns[stage].n_instructions(),
                     "stage_arith": 4 * _sx_arith(fns[stage]),
                     "general": 4 * fns[general].n_instructions(), "general_name": general}}
@@ -269,7 +278,10 @@ def markdown(out: dict) -> list:
          "general variant's in parentheses), machine instructions from callgrind (generated "
          "code / libm / C++ core), the bound from the machine's ceilings, the step of "
          "`smic.simulate` timed alternately with the CasADi pipeline (RK4 step of the general "
-         "`cl_rhs_nominal`, `cse`, `mapaccum`, `casadi.external`) with its fastest flags.", ""]
+         "`cl_rhs_nominal`, `cse`, `mapaccum`, `casadi.external`) with its fastest flags.  "
+         "The stage function runs the instruction-set tier in brackets (`_core.get_model(name)"
+         ".isa`, the same bits at every tier); callgrind counts the tier it sees (valgrind has "
+         "no AVX-512, so at most x86-64-v3).", ""]
     if "skipped" in k:
         L += [f"Throughput kernels skipped: {k['skipped']}.", ""]
     else:
@@ -283,13 +295,14 @@ def markdown(out: dict) -> list:
         if "instructions" in cg:
             p = cg["by_part"]
             mi = (f"{cg['instructions']:,.0f} ({p['generated']:,.0f} / {p['libm']:,.0f} / "
-                  f"{p['core']:,.0f})")
+                  f"{p['core']:,.0f}; {', '.join(cg.get('tiers', [])) or '?'})")
         else:
             mi = f"– ({cg.get('skipped', '')})"
         bnd = (f"{r['bound_ns']:,.0f} ({r.get('bound_fp_ns', 0):,.0f} / "
                f"{r.get('bound_instr_ns', 0):,.0f})" if "bound_ns" in r else "–")
         b = r.get("best_peer")
-        L.append(f"| {name} | `{r['stage_function']}` | {r['sx']['stage']:,} "
+        L.append(f"| {name} | `{r['stage_function']}` ({r.get('isa', '?')}) | "
+                 f"{r['sx']['stage']:,} "
                  f"({r['sx']['general']:,}) | {mi} | {bnd} | "
                  f"{_ns(b and b['smic_ns'])} | "
                  + (f"{r['distance']:.2f}x" if "distance" in r else "–") + " | "

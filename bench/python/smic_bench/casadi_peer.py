@@ -28,9 +28,18 @@ from smic import _core
 from . import ROOT
 from .reference import reference_casadi
 
-#: C flags the compiled peer is tried with (the fastest counts): CasADi's usual ``-O3``, the
-#: flags of the issue's measurement (not portable: this CPU only), and smic's own
-FLAG_SETS = (("-O3", "-march=native", "-fno-math-errno"), ("-O2", "-fno-math-errno"),
+def _smic_stage_flags() -> tuple:
+    """smic's own flags of a user model's stage unit on this machine (its instruction-set tier
+    included: smic.compile)."""
+    from smic.compile import _unit_flags
+
+    return tuple(_unit_flags()["stage"])
+
+
+#: C flags the compiled peer is tried with (the fastest counts): the flags of the issue's
+#: measurement (FMA contraction, this CPU only), smic's own (its tier, no contraction), and
+#: CasADi's usual ``-O3``
+FLAG_SETS = (("-O3", "-march=native", "-fno-math-errno"), _smic_stage_flags(),
              ("-O3", "-DNDEBUG"))
 
 
