@@ -254,6 +254,7 @@ int main(int argc, char** argv) {
   reg.context("smic_optimized", optimized ? "yes" : "no");
   reg.context("smic_ndebug", ndebug ? "yes" : "no");
   reg.context("smic_model", model.name);
+  reg.context("smic_model_isa", model.isa);  // the stage functions' instruction-set tier
   reg.context("smic_model_hash", hash);
   reg.context("smic_fixture", o.fixture);
 #ifdef SMIC_BENCH_GBENCH
@@ -276,8 +277,12 @@ int main(int argc, char** argv) {
   try {
     // every generated function, on the scenario state in contact
     for (int fi = 0; fi < model.n_functions; ++fi) {
-      // lane forms take W-fold inputs the fixture does not hold (measured as sweeps instead)
-      if (std::string(model.functions[fi].name).find(".lanes") != std::string::npos) continue;
+      // lane forms take W-fold inputs the fixture does not hold (measured as sweeps instead);
+      // "<f>@<tier>" entries are the instruction-set twins: "fn/<f>" already calls the tier
+      // the core chose (Model::isa)
+      const std::string fname = model.functions[fi].name;
+      if (fname.find(".lanes") != std::string::npos || fname.find('@') != std::string::npos)
+        continue;
       make_fn_ctx(model, fx, fi);  // fail early (missing or mis-sized inputs)
       reg.add("fn/" + std::string(model.functions[fi].name),
               [&model, &fx, fi] { return make_fn_ctx(model, fx, fi); },

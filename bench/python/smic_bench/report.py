@@ -114,7 +114,8 @@ def markdown(out: dict) -> str:
         L += ["", f"## C++ microbenchmarks, {model}", "",
               f"Back end {ctx.get('smic_backend', '?')}, build type {ctx.get('smic_build_type')}, "
               f"core `{ctx.get('smic_cxx_flags', '').strip()}`, generated C "
-              f"`{ctx.get('smic_generated_c_flags', '').strip()}`, NDEBUG {ctx.get('smic_ndebug')}, "
+              f"`{ctx.get('smic_generated_c_flags', '').strip()}` (stage functions: the "
+              f"{ctx.get('smic_model_isa', '?')} twin), NDEBUG {ctx.get('smic_ndebug')}, "
               f"{ctx.get('smic_compiler')}; fixture: default scenario, function inputs at "
               "t = 4.5 s (in contact).", "",
               "| benchmark | CPU ns (median) | min | cv | wall ns (median) | steps/iter | ns/step |",
