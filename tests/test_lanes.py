@@ -197,10 +197,10 @@ def _build(tmp_path, fn, lanes_module):
     cg = ca.CodeGenerator("ops_scalar.c", {"casadi_int": "int", "casadi_real": "double"})
     cg.add(fn)
     cg.generate(str(tmp_path) + "/")
-    from smic_codegen.vmath import use_in_scalar_c
+    from smic_codegen.emit import rewrite_scalar_c
 
-    scalar = tmp_path / "ops_scalar.c"  # as emit writes it: smic_codegen.vmath's sin, cos, ...
-    scalar.write_text(use_in_scalar_c(scalar.read_text()))
+    scalar = tmp_path / "ops_scalar.c"  # as emit writes it: vmath's sin, cos, ..., reciprocals
+    scalar.write_text(rewrite_scalar_c(scalar.read_text()))
     (tmp_path / "ops_lanes.c").write_text(lanes_module.lane_c([fn])[0])
     from smic.compile import C_FLAGS, LANE_FLAGS
 

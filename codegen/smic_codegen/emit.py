@@ -95,6 +95,43 @@ def _isa_twin(text: str, prefix: str, tier: str) -> str:
     return pat.sub(lambda m: isa_symbol(m.group(1), tier), text)
 
 
+#: CasADi's division statement (its operands are always work variables; constants too)
+_DIV = re.compile(r"=\((a\d+)/(a\d+)\);")
+#: a division left in code (not a comment or a string) after :func:`_reciprocal_divisions`
+_LEFT_DIV = re.compile(r"(?<!1\.)/\s*(?:a\d|\()")
+
+
+def _reciprocal_divisions(c_text: str) -> str:
+    """Every division ``x / d`` of CasADi's C as ``x * (1. / d)``: GCC computes the reciprocal
+    of a denominator once for all its quotients (CSE; without -freciprocal-math it may not do
+    this itself), and a reciprocal of a parameter-only denominator (a mass sum, a gain) leaves
+    the critical path.  Most of a stage function's divisions share a denominator (model 1: 14 of
+    19), and a vector division costs 4x a scalar one per lane: model 1's step -7 %, its lanes
+    +12 %.  The lane forms emit the same operation (``lanes._BINARY``), so they keep equal to
+    the scalar code bit for bit; ``x * (1 / d)`` may differ from ``x / d`` in the last bit.
+
+    Raises
+    ------
+    ValueError
+        If a division is left that CasADi wrote differently (the lanes would no longer equal
+        the scalar code).
+    """
+    out = _DIV.sub(r"=(\1*(1./\2));", c_text)
+    code = re.sub(r'/\*.*?\*/|"(?:\\.|[^"\\])*"', "", out, flags=re.S)
+    left = _LEFT_DIV.search(code)
+    if left:
+        raise ValueError("CasADi's C has a division smic_codegen.emit._reciprocal_divisions "
+                         f"does not rewrite: {code[max(0, left.start() - 40):left.end() + 20]!r}")
+    return out
+
+
+def rewrite_scalar_c(c_text: str) -> str:
+    """CasADi's generated C as smic compiles it (every rewrite value-preserving up to the last
+    bit of a quotient): ``sin``, ``cos``, ``fmin``, ``fmax`` of smic_codegen.vmath (the lane
+    forms' operations), CasADi's helpers static, divisions by reciprocals."""
+    return _reciprocal_divisions(_static_helpers(use_in_scalar_c(c_text)))
+
+
 def _generate_c(directory: Path, stem: str, fns, dense_io: bool = False) -> tuple[str, str]:
     cg = ca.CodeGenerator(stem + ".c", dict(CODEGEN_OPTIONS))
     for f in fns:
@@ -102,8 +139,7 @@ def _generate_c(directory: Path, stem: str, fns, dense_io: bool = False) -> tupl
     tmpdir = directory / ".tmp_cg"
     tmpdir.mkdir(exist_ok=True)
     cg.generate(str(tmpdir) + os.sep)
-    # sin, cos, fmin, fmax: smic_codegen.vmath's, the lane forms' operations; helpers static
-    c_text = _static_helpers(use_in_scalar_c((tmpdir / (stem + ".c")).read_text()))
+    c_text = rewrite_scalar_c((tmpdir / (stem + ".c")).read_text())
     if dense_io:
         c_text = _dense_io(c_text)
     h_text = (tmpdir / (stem + ".h")).read_text()

@@ -51,9 +51,10 @@ WIDTHS = (2, 4, 8)
 #: the instruction set of each width (x86-64 only; elsewhere the portable code alone)
 _TARGETS = {4: "avx2", 8: "avx512f"}
 
-# element-wise vector expressions, exact as the scalar C of CasADi (calculus.hpp `print`)
+# element-wise vector expressions, exact as the scalar C of CasADi (calculus.hpp `print`),
+# a division as the scalar C has it after emit._reciprocal_divisions
 _BINARY = {ca.OP_ADD: "({0}+{1})", ca.OP_SUB: "({0}-{1})", ca.OP_MUL: "({0}*{1})",
-           ca.OP_DIV: "({0}/{1})"}
+           ca.OP_DIV: "({0}*(1./{1}))"}
 _UNARY = {ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0}*{0})", ca.OP_TWICE: "(2.*{0})",
           ca.OP_INV: "(1./{0})", ca.OP_ASSIGN: "{0}"}
 # comparisons and logic: masks (-1 / 0) turned into exactly 1.0 / 0.0 by SMIC_B2D
