@@ -192,6 +192,7 @@ void BatchJob::work_lanes() {
     om.reserve(W);
     std::vector<Data*> dp(W);
     std::vector<std::size_t> run_of(W, kNone);
+    std::vector<std::int64_t> next_sample(W, 0);  // per lane: the step of its next sample
     std::vector<unsigned char> active(W, 0), want(W, 0);
     for (int l = 0; l < W; ++l) {
       d.push_back(make_data(model_));
@@ -248,6 +249,7 @@ void BatchJob::work_lanes() {
         return true;
       }
       stepper.load(l, dl);
+      next_sample[l] = runs_[i].options.record_every;
       active[l] = 1;
       return true;
     };
@@ -263,8 +265,9 @@ void BatchJob::work_lanes() {
       // the lanes due for a sample: their aux channels in one lane call, then each lane's checks
       bool any_sample = false;
       for (int l = 0; l < W; ++l) {
-        want[l] = active[l] && d[l].status == Status::kOk &&
-                  d[l].nstep % runs_[run_of[l]].options.record_every == 0;
+        // the run loop's `s % record_every == 0`, counted (no division per lane and step)
+        want[l] = active[l] && d[l].status == Status::kOk && d[l].nstep == next_sample[l];
+        if (want[l]) next_sample[l] += runs_[run_of[l]].options.record_every;
         any_sample = any_sample || want[l];
       }
       const bool aux_ok = !any_sample || stepper.eval_aux(dp.data(), want.data());

@@ -68,6 +68,14 @@ void eval_reference(const Model& model, const RunOptions& d, double t, double* o
     ad(r) = 0.0;
     out[(3 * m + r) * stride] = d.F_d[r];
   }
+  add_blends(model, d, t, out, stride);
+}
+
+void add_blends(const Model& model, const RunOptions& d, double t, double* out, int stride) {
+  const int m = model.m;
+  auto xd = [&](int r) -> double& { return out[r * stride]; };
+  auto vd = [&](int r) -> double& { return out[(m + r) * stride]; };
+  auto ad = [&](int r) -> double& { return out[(2 * m + r) * stride]; };
   // quintic smoothstep velocity blends: S = 10u^3 - 15u^4 + 6u^5, its integral Si, slope S'
   for (const Blend& b : d.blends) {
     if (t <= b.t0) continue;

@@ -33,9 +33,8 @@ bool call_cl(const Model& model, Data& d, int fi, const double* x, double* out0,
 // flag the first non-finite or out-of-bound component of x
 Status check_state(const Model& model, Data& d) {
   const double* x = d.x.data();
-  // one comparison per component on the good path: NaN compares false, and the bound is
-  // capped at the largest double so that an infinite state never passes an infinite bound
-  const double bound = std::min(d.state_bound, std::numeric_limits<double>::max());
+  // one comparison per component on the good path (the lane stepper checks W lanes so)
+  const double bound = checked_bound(d);
   for (int i = 0; i < model.nx; ++i) {
     if (std::abs(x[i]) <= bound) continue;
     d.fail_index = i;
@@ -227,8 +226,7 @@ Status end_step(const Model& model, Data& d) {
   const int nz0 = model.nq + model.nv, nz = 2 * model.m;
   if (d.control == ControlMode::kZeroOrderHold)  // the held controller states (begin_step)
     for (int i = 0; i < nz; ++i) d.x[nz0 + i] = d.z_held[i];
-  d.nstep += 1;
-  d.t = d.nstep * d.dt;  // n h, not a running sum: no drift over long runs
+  advance_clock(d);
   d.status = check_state(model, d);
   if (d.status == Status::kOk && d.limits != LimitMode::kOff) d.status = check_limits(model, d);
   if (d.status != Status::kOk) {

@@ -600,6 +600,7 @@ void test_lanes_allocate_nothing_and_equal_step(const smic::Model& model, const 
                 }
           }
           count.stop();
+          for (int l = 0; l < W; ++l) stepper.store(l, d[l]);  // a resident lane's state
           const char* vname = variant == 0 ? "general" : variant == 1 ? "nominal" : "rigid";
           CHECK(count.news() == 0 && count.heap() == 0,
                 "W=%d %s/%s/%s: %ld operator new, %ld heap allocations", W, integ[i], ctrl[k],

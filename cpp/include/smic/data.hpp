@@ -70,5 +70,9 @@ void eval_road(const Model& model, Data& data, double t);
 void eval_reference(const Model& model, const RunOptions& opts, double t, double* out,
                     int stride);
 void eval_road(const Model& model, const RunOptions& opts, double t, double* out, int stride);
+/// The blends' part of `eval_reference`: adds each of `opts.blends` active at t to the
+/// x_d, x_d_dot, x_d_ddot already in out[i * stride] (their base x0 + v0 t, v0, 0), in the
+/// blends' order.  The lane stepper writes the base of W lanes at once, then this per lane.
+void add_blends(const Model& model, const RunOptions& opts, double t, double* out, int stride);
 
 }  // namespace smic

@@ -1,8 +1,10 @@
 // smic: the closed-loop step and the run loop built on it.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
+#include <limits>
 
 #include "smic/data.hpp"
 #include "smic/model.hpp"
@@ -35,6 +37,16 @@ Status step(const Model& model, Data& data);
 /// error), `end_step` advances n and t = n h and checks the state, `eval_failed` records an
 /// evaluation error at time t.
 bool begin_step(const Model& model, Data& data);
+/// The bound `end_step` checks |x_i| against: state_bound capped at the largest double, so
+/// that an infinite state never passes an infinite bound (NaN fails every comparison).
+inline double checked_bound(const RunOptions& opts) {
+  return std::min(opts.state_bound, std::numeric_limits<double>::max());
+}
+/// The clock of `end_step`: n += 1, t = n h (not a running sum: no drift over long runs).
+inline void advance_clock(Data& data) {
+  data.nstep += 1;
+  data.t = data.nstep * data.dt;
+}
 Status end_step(const Model& model, Data& data);
 Status eval_failed(Data& data, double t);
 
