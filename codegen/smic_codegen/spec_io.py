@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 from pathlib import Path
 
 from .errors import SpecError, fail, suggest
@@ -219,9 +220,15 @@ def to_plain(v):
     return v
 
 
+#: a string without a quote, a backslash or a control character (toml_string escapes those)
+_NOTHING_TO_ESCAPE = re.compile(r'[^"\\\x00-\x1f\x7f]*')
+
+
 def toml_string(v: str) -> str:
     """``v`` as a TOML basic string: quote, backslash and every control character escaped
     (also used by ``smic.config.to_toml``: one writer for both kinds of TOML file)."""
+    if _NOTHING_TO_ESCAPE.fullmatch(v):  # most strings: quoted as they are
+        return '"' + v + '"'
     out = []
     for ch in v:
         if ch in '"\\':

@@ -27,7 +27,7 @@ This module validates the declarations; :mod:`smic.analysis.criteria` evaluates 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from typing import Mapping
 
 from ..exceptions import ConfigError
@@ -94,7 +94,7 @@ class CriterionSpec:
         return self.kind == "REPORT"
 
     def to_dict(self) -> dict:
-        d = asdict(self)
+        d = {f.name: getattr(self, f.name) for f in fields(self)}  # plain values: no deep copy
         d["limit"] = list(self.limit) if isinstance(self.limit, tuple) else self.limit
         keep = ("id", "metric") if self.reported else ("id", "metric", "op")
         return {k: v for k, v in d.items() if (v != "" and v is not None) or k in keep}

@@ -26,6 +26,9 @@ from .paths import SECTIONS, TOP_LEVEL, _set_path
 from .values import (_array, _bool, _check_keys, _choice, _integer, _matrix, _number, _rows,
                      _show, _suggest, _vector)
 
+#: the leaf types of a config that ``Config.to_dict`` returns as they are
+_PLAIN = frozenset({float, int, str, bool, type(None)})
+
 # --------------------------------------------------------------------------- sections
 
 
@@ -668,6 +671,8 @@ class Config:
         """Plain nested dict (lists, floats, strings, bools); ``from_dict`` inverts it."""
 
         def conv(v):
+            if type(v) in _PLAIN:  # the leaves, most values: no dataclass or ABC checks
+                return v
             if dataclasses.is_dataclass(v):
                 return {f.name: conv(getattr(v, f.name)) for f in fields(v)
                         if getattr(v, f.name) is not None}
@@ -712,19 +717,25 @@ class Config:
 
     def get(self, path: str):
         """Value at a dotted path, e.g. ``cfg.get("controller.k_s")``."""
-        if not isinstance(path, str):
-            raise ConfigError(f"{path!r}: expected a dotted path such as 'sim.dt'")
-        cur: Any = self.to_dict()
-        for part in path.split("."):
-            if isinstance(cur, list):
-                if not part.isdigit() or int(part) >= len(cur):
-                    raise ConfigError(f"{path}: index {part!r} is invalid (length {len(cur)})")
-                cur = cur[int(part)]
-            elif isinstance(cur, Mapping) and part in cur:
-                cur = cur[part]
-            else:
-                raise ConfigError(f"{path}: no such field")
-        return cur
+        return get_path(self.to_dict(), path)
+
+
+def get_path(d: Mapping, path: str):
+    """The value at a dotted path of a config's :meth:`Config.to_dict` (what ``Config.get``
+    returns; a caller holding the dict looks up several paths without serialising again)."""
+    if not isinstance(path, str):
+        raise ConfigError(f"{path!r}: expected a dotted path such as 'sim.dt'")
+    cur: Any = d
+    for part in path.split("."):
+        if isinstance(cur, list):
+            if not part.isdigit() or int(part) >= len(cur):
+                raise ConfigError(f"{path}: index {part!r} is invalid (length {len(cur)})")
+            cur = cur[int(part)]
+        elif isinstance(cur, Mapping) and part in cur:
+            cur = cur[part]
+        else:
+            raise ConfigError(f"{path}: no such field")
+    return cur
 
 
 def _plant(d, model) -> Mapping:

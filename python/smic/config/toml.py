@@ -11,7 +11,11 @@ from .paths import SECTIONS
 
 def to_toml(cfg) -> str:
     """Serialise a Config as TOML (``load_config`` reads it back to an equal Config)."""
-    d = cfg.to_dict()
+    return toml_of_dict(cfg.to_dict())
+
+
+def toml_of_dict(d: Mapping) -> str:
+    """``to_toml`` of the config whose :meth:`~smic.Config.to_dict` is ``d``."""
     lines = [f"model = {_toml_value(d['model'])}", f"name = {_toml_value(d['name'])}"]
     if d.get("figures"):
         lines.append(f"figures = {_toml_value(d['figures'])}")

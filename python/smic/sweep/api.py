@@ -11,7 +11,8 @@ import numpy as np
 
 from .. import _core
 from ..analysis import metric_names, metric_units, role_channels
-from ..config import Config, to_toml
+from ..config import Config
+from ..config.toml import toml_of_dict
 from ..design import resolve as resolve_gains
 from ..exceptions import ConfigError
 from ..models import get_model
@@ -180,7 +181,8 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
     chunk_size = _positive_int("chunk_size", chunk_size)
     traj_every = _positive_int("trajectories", trajectories) or 0
     lanes_used = _resolve_lanes(lanes, _core.get_model(config.model))  # fails before any run
-    _check_paths(config, design)
+    base_dict = config.to_dict()  # serialised once: the path checks and the TOML of df.attrs
+    _check_paths(config, design, base_dict)
 
     bar = None
     if progress:
@@ -211,25 +213,27 @@ def sweep(config, grid=None, *, points=None, samples=None, ranges=None, sampling
             bar.close()
     wall = time.perf_counter() - t0
 
-    df = pd.DataFrame({c: design.column(k) for k, c in enumerate(design.columns)})
-    for k, name in enumerate(names):
-        if name in metrics:
-            df[name] = raw.metrics[:, k]
-    df["status"] = [_STATUS.get(int(s), f"status {int(s)}") for s in raw.status]
-    df["success"] = raw.status == _core.Status.OK
-    df["steps"] = raw.nstep
-    df["fail_step"] = raw.fail_step
-    df["fail_time"] = raw.fail_time
-    df["message"] = [m or ("cancelled before it started" if s == _core.Status.CANCELLED else "")
-                     for m, s in zip(raw.message, raw.status)]
-    df.index.name = "run"
+    # every column at once: one DataFrame construction (inserting ~30 columns one by one cost
+    # milliseconds per sweep)
+    columns = {c: design.column(k) for k, c in enumerate(design.columns)}
+    wanted = set(metrics)
+    columns.update((name, raw.metrics[:, k]) for k, name in enumerate(names) if name in wanted)
+    columns.update({
+        "status": [_STATUS.get(int(s), f"status {int(s)}") for s in raw.status],
+        "success": raw.status == _core.Status.OK,
+        "steps": raw.nstep,
+        "fail_step": raw.fail_step,
+        "fail_time": raw.fail_time,
+        "message": [m or ("cancelled before it started" if s == _core.Status.CANCELLED else "")
+                    for m, s in zip(raw.message, raw.status)]})
+    df = pd.DataFrame(columns, index=pd.RangeIndex(design.n, name="run"))
     units = metric_units(model)
     df.attrs.update({
         "smic_version": __version__,
         "model": model.name,
         "content_hash": model.content_hash,
         "scenario": config.name,
-        "base_config": to_toml(config),
+        "base_config": toml_of_dict(base_dict),
         **({"gains_design": gains_report.to_dict()} if gains_report is not None else {}),
         "design": design.kind,
         "swept": list(design.columns),

@@ -12,6 +12,7 @@ from ..compile import ensure_functions
 from ..config import Config
 from ..config.paths import touches
 from ..config.points import PointBuilder
+from ..config.sections import get_path
 from ..exceptions import ConfigError
 from ..models import get_model
 from ..simulate import PointPreparer, prepare
@@ -27,14 +28,16 @@ _STATUS[_PREPARE_ERROR] = "prepare error"
 _MAX_CHUNK = 1024
 
 
-def _check_paths(base: Config, design: _Design) -> None:
-    """Bad dotted paths fail now, not as one 'config error' row per point."""
+def _check_paths(base: Config, design: _Design, base_dict=None) -> None:
+    """Bad dotted paths fail now, not as one 'config error' row per point (``base_dict``:
+    ``base.to_dict()`` if the caller has it)."""
+    d = base.to_dict() if base_dict is None else base_dict
     for path in design.columns:
         if path.split(".")[0] in ("model", "name"):
             raise ConfigError(f"{path}: cannot be swept (one model per sweep; run one sweep per "
                               "model)")
         try:
-            base.get(path)
+            get_path(d, path)
             continue
         except ConfigError:
             pass
