@@ -125,6 +125,38 @@ def test_user_model_lanes_equal_single_runs_bitwise(arm3_lanes):
     assert auto.attrs["lanes"] == width  # "auto": the model's lane form
 
 
+def test_user_model_lanes_with_blends_moves_and_road_equal_single_runs_bitwise(arm3_lanes):
+    """The lane stepper writes the references' base x0 + v0 t of all lanes at once and adds
+    each run's blends and road input per lane (only past its earliest blend): lanes whose
+    runs have different blends, moves, road inputs, lengths and failures, side by side."""
+    width = int(_core.native_lane_width())
+    base = smic.load_config(EXAMPLES / "arm3_wall.toml").replace({"sim.record_every": 3})
+    points = [
+        {"sim.t_final": 0.02, "task.reference.1.blends": [[0.004, 0.05, 0.01]]},
+        {"sim.t_final": 0.03, "task.reference.2.blends": [[0.002, 0.1, 0.005],
+                                                          [0.009, -0.1, 0.005]]},
+        {"sim.t_final": 0.025, "task.reference.1.moves": [[0.003, 0.002, 0.01]]},
+        {"sim.t_final": 0.03, "environment.road.kind": "sine",
+         "environment.road.amplitude": 0.001, "environment.road.frequency": 40.0},
+        {"sim.t_final": 0.2, "sim.dt": 0.02,  # too coarse: fails, with a blend
+         "task.reference.1.blends": [[0.02, 0.05, 0.05]]},
+        {"sim.t_final": 0.02, "environment.road.kind": "step",
+         "environment.road.amplitude": 0.002, "environment.road.t0": 0.006,
+         "task.reference.2.blends": [[0.005, 0.1, 0.004]]},
+        {"sim.t_final": 0.015},
+        {"sim.t_final": 0.025, "sim.integrator": "heun",
+         "task.reference.1.blends": [[0.001, 0.05, 0.01]]},
+        {"sim.t_final": 0.02, "sim.control_period": 0.0012,
+         "environment.road.kind": "sine", "environment.road.amplitude": 0.001,
+         "environment.road.frequency": 25.0},
+    ]
+    points += [{"sim.t_final": 0.004 * (k + 1), "task.reference.1.blends": [[0.002 * k, 0.02,
+                                                                             0.003]]}
+               for k in range(width + 1 - len(points))]
+    df = _check_equals_simulate(base, points, width)
+    assert sorted(set(df["status"])) == ["ok", "state bound exceeded"]  # one run fails
+
+
 def test_lanes_build_only_when_asked_and_a_cached_lane_build_serves(arm3_lanes, tmp_path):
     spec = EXAMPLES / "arm3_on_flexible_base.toml"
     from smic.compile import is_cached
