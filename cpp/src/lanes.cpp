@@ -258,9 +258,10 @@ void LaneStepper::load(int l, const Data& d) {
   blend_t0_[l] = from;
   road_[l] = d.road_kind != RoadKind::kNone;
   if (!road_[l]) eval_road(model_, d, 0.0, in_[2].data() + l, W);  // zeros, once per run
-  // a continuous-control run without limits checks needs nothing of its Data between samples
-  // but the clock: its state stays here (see lanes.hpp)
-  resident_[l] = d.control == ControlMode::kContinuous && d.limits == LimitMode::kOff &&
+  // a run without the zero-order hold (begin_step and end_step touch its state) and without
+  // limits checks needs nothing of its Data between samples but the clock: its state stays
+  // here (see lanes.hpp)
+  resident_[l] = d.control != ControlMode::kZeroOrderHold && d.limits == LimitMode::kOff &&
                  d.integrator != Integrator::kSemiImplicitEuler;
   bound_[l] = checked_bound(d);
   h_[l] = d.dt;

@@ -62,7 +62,7 @@ class LaneStepper {
 
   /// One step of every lane l with active[l] != 0; all of them share `d[l]->integrator` and
   /// `rhs_variant(*d[l])` (the caller groups runs so).  Afterwards each lane's status, nstep
-  /// and t are as after `step`.  The state of a *resident* lane (continuous control, no
+  /// and t are as after `step`.  The state of a *resident* lane (no zero-order hold, no
   /// limits check, RK4 or Heun: it needs nothing of its Data between samples but the clock)
   /// stays in the stepper: d[l]->x is written when the step fails, by `eval_aux` for the
   /// sampled lanes and by `store`; other lanes' Data hold their state after every step.  An
