@@ -37,10 +37,12 @@ def _smic_stage_flags() -> tuple:
 
 
 #: C flags the compiled peer is tried with (the fastest counts): the flags of the issue's
-#: measurement (FMA contraction, this CPU only), smic's own (its tier, no contraction), and
-#: CasADi's usual ``-O3``
-FLAG_SETS = (("-O3", "-march=native", "-fno-math-errno"), _smic_stage_flags(),
-             ("-O3", "-DNDEBUG"))
+#: measurement (FMA contraction, this CPU only), the same with GCC's reciprocal division (what
+#: smic's generated C does by hand, emit._reciprocal_divisions), smic's own (its tier, no
+#: contraction), and CasADi's usual ``-O3``
+FLAG_SETS = (("-O3", "-march=native", "-fno-math-errno"),
+             ("-O3", "-march=native", "-fno-math-errno", "-freciprocal-math"),
+             _smic_stage_flags(), ("-O3", "-DNDEBUG"))
 
 
 def _codegen():
