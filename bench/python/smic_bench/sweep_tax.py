@@ -117,8 +117,9 @@ def measure(cfg, points, rounds=3) -> dict:
         c = _process_cpu()
         runner(cfg.model, runs, 1)
         comp.append(_process_cpu() - c)
-    a, b = statistics.median(py_n), statistics.median(py_2n)
-    per_run = (b - a) / n
+    # the slope of each alternated pair, then their median: robust to one noisy sweep
+    per_run = statistics.median((b - a) / n for a, b in zip(py_n, py_2n))
+    a = statistics.median(py_n)
     compute = statistics.median(comp) / n
     return {"runs": n, "steps": int(round(cfg.sim.t_final / cfg.sim.dt)),
             "python_per_run_us": per_run * 1e6, "python_fixed_ms": (a - per_run * n) * 1e3,
@@ -129,7 +130,7 @@ def measure(cfg, points, rounds=3) -> dict:
 
 def run(s, out: dict) -> None:
     """Fill ``out["sweep_tax"]`` (``s``: :class:`smic_bench.suite.Settings`)."""
-    t_final, runs, rounds = (0.01, 8, 1) if s.quick else (1.0, 96, 3)
+    t_final, runs, rounds = (0.01, 8, 1) if s.quick else (1.0, 96, 7)
     cfg, points = case(t_final=t_final, runs=runs)
     s.say(f"sweep tax: {runs} and {2 * runs} runs of {t_final:g} s, {rounds} rounds")
     res = measure(cfg, points, rounds)
