@@ -198,13 +198,18 @@ def _layout_entries(layout: Mapping) -> dict:
     return hit[1]
 
 
+_TODO: dict = {}  # (id(layout), skip) -> (layout, [(name, start, end, shape)] not skipped)
+
+
 def _pack(layout: Mapping, values: Mapping, base=None, skip=frozenset()) -> np.ndarray:
     """The vector of ``layout`` with every entry from ``values``; ``skip``: entries already
     in ``base`` (a packed vector, copied)."""
     out = np.zeros(layout["size"]) if base is None else base.copy()
-    for name, (start, end, shape) in _layout_entries(layout).items():
-        if name in skip:
-            continue
+    hit = _TODO.get((id(layout), skip))
+    if hit is None or hit[0] is not layout:  # a sweep point packs 5 of pc's ~27 entries
+        hit = _TODO[(id(layout), skip)] = (layout, [
+            (name, *span) for name, span in _layout_entries(layout).items() if name not in skip])
+    for name, start, end, shape in hit[1]:
         v = values[name]
         if type(v) is not np.ndarray or v.dtype != np.float64:
             v = np.asarray(v, dtype=float)
