@@ -37,6 +37,10 @@ static int eval_init(const double** a, double** r, int* iw, double* w, int mem) 
   return 0;
 #endif
 }
+__attribute__((unused)) static int eval_twin(const double** a, double** r, int* iw, double* w,
+                                            int mem) {
+  (void)a; (void)r; (void)iw; (void)w; (void)mem; return 0;
+}
 static int work(int* a, int* r, int* iw, int* w) { *a = 8; *r = 2; *iw = 0; *w = 0; return 0; }
 #ifdef BAD_FUNCTION_SIZE
 static const int cl_in[] = {7, 4, 3, 3, 3, 2, 1, 2};  /* x has 7 values, the core needs nx = 6 */
@@ -44,6 +48,9 @@ static const int cl_in[] = {7, 4, 3, 3, 3, 2, 1, 2};  /* x has 7 values, the cor
 static const int cl_in[] = {6, 4, 3, 3, 3, 2, 1, 2};
 #endif
 static const int cl_in_aux[] = {6, 4, 3, 3, 3, 2, 1, 2};
+#ifdef TIER_SHAPE
+static const int cl_in_tier[] = {6, 4, 3, 3, 3, 2, 1, 3};
+#endif
 static const int rows1[] = {6}, rows2[] = {6, 3}, rows_init[] = {1}, cols[] = {1, 1};
 static const int qdot_in[] = {2, 2, 3}, qdot_rows[] = {2};
 static const smic_function_entry functions[] = {
@@ -55,6 +62,15 @@ static const smic_function_entry functions[] = {
   {"cl_rhs_nominal_aux", &eval_ok, &work, 8, 2, cl_in_aux, rows2, cols},
   {"cl_init", &eval_init, &work, 8, 1, cl_in_aux, rows_init, cols},
   {"qdot", &eval_ok, &work, 3, 1, qdot_in, qdot_rows, cols},
+#ifdef TIER_TWIN  /* an instruction-set twin (smic_codegen.sources ISA_TIERS) */
+  {"cl_rhs@x86-64-v3", &eval_twin, &work, 8, 1, cl_in_aux, rows1, cols},
+#endif
+#ifdef TIER_UNKNOWN
+  {"cl_rhs@x86-64-v9", &eval_twin, &work, 8, 1, cl_in_aux, rows1, cols},
+#endif
+#ifdef TIER_SHAPE  /* a twin whose last input (hold) has 3 values, not 2 */
+  {"cl_rhs@x86-64-v3", &eval_twin, &work, 8, 1, cl_in_tier, rows1, cols},
+#endif
 };
 #ifndef STRUCT_SIZE_DELTA
 #define STRUCT_SIZE_DELTA 0
@@ -112,7 +128,8 @@ lib = sys.argv[1]
 out = {"error": None}
 try:
     model = _core.load_model_library(lib)
-    out.update(name=model.name, nx=model.nx, naux=model.naux, np=model.np, npc=model.npc)
+    out.update(name=model.name, nx=model.nx, naux=model.naux, np=model.np, npc=model.npc,
+               isa=model.isa)
     options = _core.RunOptions(p=np.zeros(3), pm=np.zeros(3), pc=np.zeros(2), pe=np.zeros(1),
                                ref_x0=np.zeros(1), ref_v0=np.zeros(1), F_d=np.zeros(1),
                                road_amp=np.zeros(1), u_fixed=np.zeros(1), x0=np.zeros(4),
@@ -143,12 +160,24 @@ def test_a_valid_entry_loads_and_runs(build):
     assert (r["status"], r["nstep"], r["rows"]) == ("OK", 10, 11)
 
 
+def test_an_instruction_set_twin_is_called_where_the_cpu_has_it(build):
+    """A "<f>@<tier>" entry: the core runs it where the CPU and SMIC_ISA allow the tier."""
+    r = load(build("fake_abi_twin", "TIER_TWIN"))
+    assert r["error"] is None and r["status"] == "OK"
+    assert r["isa"] == ("x86-64-v3" if _core.isa_tier() != "baseline" else "baseline")
+
+
 @pytest.mark.parametrize("name, defines, message", [
     ("fake_abi_struct", ("STRUCT_SIZE_DELTA=8",),
      r"model fake_abi_struct: entry struct sizes \d+ / \d+ bytes, this core's are \d+ / \d+"),
     ("fake_abi_fn", ("BAD_FUNCTION_SIZE",),
      r"model fake_abi_fn: cl_rhs has n_in 8 \[7, 4, 3, 3, 3, 2, 1, 2\], n_out 1 rows \[6\] "
      r"cols \[1\]; the core expects n_in 8 \[6, 4, 3, 3, 3, 2, 1, 2\]"),
+    ("fake_abi_tier_name", ("TIER_UNKNOWN",),
+     r"model fake_abi_tier_name: function table entry cl_rhs@x86-64-v9 names no function and "
+     r"tier \(x86-64-v3, x86-64-v4\) of this core"),
+    ("fake_abi_tier_shape", ("TIER_SHAPE",),
+     r"model fake_abi_tier_shape: cl_rhs@x86-64-v3: not the inputs and outputs of cl_rhs"),
     ("fake_abi_old", ("OLD_ABI",),
      r"was built for model ABI v1 \(it exports smic_model_entry_v1\); this smic reads ABI v2: "
      r"rebuild it with smic.compile_model\(\.\.\., force=True\)"),

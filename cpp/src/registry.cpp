@@ -110,8 +110,11 @@ void select_tier(Model& m) {
       bad_entry(m.name, "function table entry " + fname + " names no function and tier "
                         "(x86-64-v3, x86-64-v4) of this core");
     const FunctionEntry &f = m.functions[i], &b = m.functions[base];
-    bool same = f.n_in == b.n_in && f.n_out == b.n_out && f.in_sizes == b.in_sizes &&
-                f.out_rows == b.out_rows && f.out_cols == b.out_cols && f.eval && f.work;
+    bool same = f.n_in == b.n_in && f.n_out == b.n_out && f.eval && f.work &&
+                (f.n_in == 0 || f.in_sizes) && (f.n_out == 0 || (f.out_rows && f.out_cols));
+    for (int k = 0; same && k < f.n_in; ++k) same = f.in_sizes[k] == b.in_sizes[k];
+    for (int k = 0; same && k < f.n_out; ++k)
+      same = f.out_rows[k] == b.out_rows[k] && f.out_cols[k] == b.out_cols[k];
     if (!same) bad_entry(m.name, fname + ": not the inputs and outputs of " + b.name);
     if (f.eval == b.eval && tier > allowed)
       throw std::runtime_error(
