@@ -161,7 +161,9 @@ def step_table(quick: bool = False, repeat: int = 7) -> dict:
     for label, spec, make in _cases(quick):
         name = smic.compile_model(spec).name if spec is not None else None
         cfg = make(name)
-        n = 200 if quick else max(2000, int(round(0.4 / cfg.sim.dt)))
+        # tens of ms per run: the per-call work that cancels in the difference (the dt check:
+        # eigenvalues of a 12-coordinate model) must not swamp it with its own noise
+        n = 200 if quick else max(10_000, int(round(1.0 / cfg.sim.dt)))
         pair = [cfg.replace({"sim.t_final": k * n * cfg.sim.dt, "sim.record_every": n})
                 for k in (1, 2)]
         ok = all(smic.simulate(c, on_error="return").success for c in pair)

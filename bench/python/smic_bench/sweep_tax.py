@@ -130,7 +130,7 @@ def measure(cfg, points, rounds=3) -> dict:
 
 def run(s, out: dict) -> None:
     """Fill ``out["sweep_tax"]`` (``s``: :class:`smic_bench.suite.Settings`)."""
-    t_final, runs, rounds = (0.01, 8, 1) if s.quick else (1.0, 96, 7)
+    t_final, runs, rounds = (0.01, 8, 1) if s.quick else (1.0, 192, 7)
     cfg, points = case(t_final=t_final, runs=runs)
     s.say(f"sweep tax: {runs} and {2 * runs} runs of {t_final:g} s, {rounds} rounds")
     res = measure(cfg, points, rounds)
