@@ -236,7 +236,7 @@ def _peers(s, cfg, run_in, model, wd: Path) -> list:
         err = rel_err(cp.simulate(2 * n), x_ref)
         x0 = cp.x0()
         tm = (paired(lambda: cp.run_compiled(x0), n, lambda: smic.simulate(ref_cfg), n_ref,
-                     repeat=3 if s.quick else max(7, s.repetitions // 2))
+                     repeat=3 if s.quick else max(15, s.repetitions))
               if err <= TOL_RK4 else None)
         peers.append({"flags": list(flags), "compile_seconds": round(secs, 2),
                       "check": {"max_rel_err": err, "tol": TOL_RK4, "ok": err <= TOL_RK4,
