@@ -129,8 +129,8 @@ def _callgrind_total(exe, fixture, steps: int, out: Path) -> tuple[int, dict]:
         n, where = int(m.group(1).replace(",", "")), m.group(2)
         if "smic_model" in where or re.search(r":smic_\w+_(cl_|hot)", where):
             parts["generated"] += n
-            if re.search(r"_cl_rhs\w*", where):  # the stage functions' tier (emit.isa_symbol)
-                t = re.search(r"_isa_(v\d)\b", where)
+            if re.search(r"_cl_(rhs|nominal|general|rigid)", where):  # a stage unit's code
+                t = re.search(r"_isa_(v\d)", where)  # its tier (emit.isa_symbol)
                 tiers.add(f"x86-64-{t.group(1)}" if t else "baseline")
         elif "libm" in line or "ieee754" in where or "/fpu/" in where:
             parts["libm"] += n
