@@ -105,9 +105,9 @@ def _reciprocal_divisions(c_text: str) -> str:
     """Every division ``x / d`` of CasADi's C as ``x * (1. / d)``: GCC computes the reciprocal
     of a denominator once for all its quotients (CSE; without -freciprocal-math it may not do
     this itself), and a reciprocal of a parameter-only denominator (a mass sum, a gain) leaves
-    the critical path.  Most of a stage function's divisions share a denominator (model 1: 14 of
-    19), and a vector division costs 4x a scalar one per lane: model 1's step -7 %, its lanes
-    +12 %.  The lane forms emit the same operation (``lanes._BINARY``), so they keep equal to
+    the critical path.  Most of a stage function's divisions share a denominator, and a vector
+    division costs several times a scalar one per lane.  The lane forms emit the same
+    operation (``lanes._BINARY``), so they keep equal to
     the scalar code bit for bit; ``x * (1 / d)`` may differ from ``x / d`` in the last bit.
 
     Raises

@@ -22,8 +22,9 @@ file, the same whatever other groups a library holds; small files keep both core
 Instruction-set tiers of the stage units
 ----------------------------------------
 The stage functions are long straight-line code; compiled for x86-64-v4 (AVX-512: 32 vector
-registers instead of 16, three-operand instructions) they spill less and run up to 2x faster
-(the 12-coordinate Panda's step, bench/results.md).  Each tier in :data:`ISA_TIERS` is compiled
+registers instead of 16, three-operand instructions) they spill less: the 12-coordinate
+Panda's RK4 step 7.5 -> 3.3 us (`SMIC_ISA=baseline python -m smic_bench.scaling` against `python -m smic_bench.scaling`, from bench/python; model 1
+and model 2 gain a few % at most).  Each tier in :data:`ISA_TIERS` is compiled
 with ``-ffp-contract=off`` (no fused multiply-add: the same IEEE operations as the baseline
 code, so every tier gives the same bits) and picked by the core at load time:
 
@@ -47,9 +48,9 @@ DEFAULT_GROUPS = ("nominal",)
 #: number of C files the group-less functions (model API, cl_init) are spread over
 TERMS_PARTS = 2
 
-#: compiler flags per kind of unit.  Stage functions: -O3 (model 1 -9 %, model 2 -7 % per step
-#: against -O2, smic.simulate A/B of user twins, 2026-12-17; -O2 measured the same machine
-#: instruction count under callgrind, but not the same time); -fno-math-errno lets GCC inline
+#: compiler flags per kind of unit.  Stage functions: -O3 (faster per step than -O2 on user
+#: twins of model 1 and 2 timed alternately in one process, an A/B outside bench/run.py; the
+#: same bits); -fno-math-errno lets GCC inline
 #: sqrt (no -ffast-math: NaN/Inf semantics kept, so divergence detection works).  The
 #: rarely called rest (record-rate twins, the model API, the entry table) at -Og, which GCC
 #: compiles in about half the CPU time of -O1 and 1/3 of -O2 (UR5 twin: 1.9 / 3.3 / ~5 s) for

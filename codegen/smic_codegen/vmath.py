@@ -15,8 +15,8 @@ FreeBSD's ``e_rem_pio2.c`` way: one step with ``pi/2`` in two pieces (86 bits) w
 keeps 16 bits of ``x``'s magnitude (every argument of a robot's joint angles but those next to
 a multiple of pi/2), else ``pi/2`` in four pieces (the three products with the 33-bit pieces
 exact for ``|n| < 2^20``; TwoSum of each subtraction); the choice depends on ``x`` alone, so
-scalar and lanes take the same (the short step is on every stage function's critical path:
-model 1's RK4 step -11 %).  Then the polynomial kernels of FreeBSD's
+scalar and lanes take the same (the short step shortens every stage function's critical
+path).  Then the polynomial kernels of FreeBSD's
 ``k_sin.c`` / ``k_cos.c`` (fdlibm, Sun Microsystems, freely redistributable) on ``[-pi/4,
 pi/4]`` with the tail.  For ``|x| > SMIC_TRIG_MAX`` (2^16 rad) and NaN the scalar libm is
 called (per lane in the lane forms): there is one rule for both.  Accuracy against a
