@@ -24,7 +24,8 @@ def test_scaling_quick_fills_its_section_and_targets():
     assert set(comp["seconds"]["files_cpu"]) == set(comp["size_kB"])
     steps = out["scaling"]["steps"]
     assert {v["nq"] for v in steps.values()} == {4, 6}
-    assert all(v["success"] and v["ns_median"] > 0 for v in steps.values())
+    for label, v in steps.items():  # a step time from a difference of two noisy timings
+        assert v["success"] and v["ns_median"] > 0, (label, v)
     md = "\n".join(scaling.markdown(out))
     assert "smic_arm3_cl_nominal.c" in md and "| arm3 (tutorial) | 6 |" in md
     # no 12-coordinate case in a quick run: no target rows; with one, both rows and verdicts

@@ -161,15 +161,17 @@ def step_table(quick: bool = False, repeat: int = 7) -> dict:
     for label, spec, make in _cases(quick):
         name = smic.compile_model(spec).name if spec is not None else None
         cfg = make(name)
-        # tens of ms per run: the per-call work that cancels in the difference (the dt check:
-        # eigenvalues of a 12-coordinate model) must not swamp it with its own noise
-        n = 200 if quick else max(10_000, int(round(1.0 / cfg.sim.dt)))
+        # the per-call work cancels in the difference (the dt check: eigenvalues of the model)
+        # but its noise does not (tens of us per call, more on a loaded machine): n steps must
+        # take milliseconds, or the difference is noise (200 steps gave model 1 anything from
+        # 107 to 247 ns against 300 and, on a loaded CI machine, a negative step time)
+        n = 5_000 if quick else max(10_000, int(round(1.0 / cfg.sim.dt)))
         pair = [cfg.replace({"sim.t_final": k * n * cfg.sim.dt, "sim.record_every": n})
                 for k in (1, 2)]
         ok = all(smic.simulate(c, on_error="return").success for c in pair)
         runs[label] = (pair, n, smic.get_model(cfg.model).nq, ok)
     cpu = {k: [] for k in runs}
-    for _ in range(2 if quick else repeat):
+    for _ in range(3 if quick else repeat):
         for label, (pair, n, _, _) in runs.items():
             t = []
             for c in pair:
