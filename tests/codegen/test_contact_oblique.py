@@ -57,3 +57,25 @@ def test_oblique_normal_force_and_generalized_force(oblique_contact, rng):
     # the plane moved 4 mm beyond the end effector: no force (a unilateral contact)
     env_out = np.concatenate([n, pe0 + depth * n, [K_W, 0.0]])
     assert float(f(q, v, p, env_out)[1]) == 0.0  # a 1x1 DM
+
+
+def test_surface_damper_pushes_and_never_pulls(oblique_contact, rng):
+    """``F_n = max(0, K_w delta + c_w delta')`` while penetrating: a damped surface pushes
+    harder on a tool moving in and lets go of a tool pulling out fast, never pulling it back
+    (a damper alone would: ``c_w delta' < -K_w delta``)."""
+    d, f, terms, p = oblique_contact
+    n = np.array([0.6, -0.48, 0.64])
+    q = rng.uniform(-0.5, 0.5, d.nq)
+    pe0 = np.array(terms.f_pe(q, p)).ravel()
+    depth, c_w = 0.004, 3000.0
+    env = np.concatenate([n, pe0 - depth * n, [K_W, c_w]])
+    h = 1e-6  # the normal velocity per unit v, n . d pe / dq (S = I: a holonomic model)
+    grad = np.array([n @ (np.array(terms.f_pe(q + h * e, p)).ravel()
+                          - np.array(terms.f_pe(q - h * e, p)).ravel()) / (2 * h)
+                     for e in np.eye(d.nq)])
+    v_in = grad / (grad @ grad) * 0.05  # the tool moves 5 cm/s into the surface
+    Fn_in = float(f(q, v_in, p, env)[1])
+    assert Fn_in == pytest.approx(K_W * depth + c_w * 0.05, rel=1e-6)
+    Fn_out = float(f(q, -v_in, p, env)[1])  # 5 cm/s out: K_w delta + c_w delta' = -130 N
+    assert K_W * depth - c_w * 0.05 < -100.0
+    assert Fn_out == 0.0
