@@ -245,6 +245,22 @@ def test_a_wrong_mimic_map_fails_the_comparison(rng):
                            rng, 2) > 1e-4
 
 
+def test_a_mimic_offset_matches_pinocchio(rng):
+    """``q_follower = multiplier q_leader + offset`` with an offset (the Panda's fingers have
+    none): the finger moved 3 cm moves its COM, in smic as in Pinocchio's mimic joint."""
+    arm = _spec(PANDA).arms[0]
+    text = Path(package_file(arm.package, arm.urdf)).read_text()
+    shifted = text.replace('<mimic joint="panda_finger_joint1"/>',
+                           '<mimic joint="panda_finger_joint1" multiplier="1" offset="0.03"/>')
+    assert shifted != text
+    spec = dataclasses.replace(_spec(PANDA), arms=(dataclasses.replace(
+        arm, urdf=None, package=None, urdf_text=shifted, lock={}),))
+    oracle = _pin_model(_spec(PANDA, lock={}), mimic=True, urdf_text=shifted)
+    assert _check_dynamics(_Smic(spec), oracle, rng) < TOL
+    # the offset is seen: the unshifted model is off against the shifted oracle
+    assert _check_dynamics(_Smic(_spec(PANDA, lock={})), oracle, rng, 2) > 100 * TOL
+
+
 @pytest.mark.parametrize("path", [UR5, PANDA], ids=["ur5", "panda_locked"])
 def test_example_link_placements_match_pinocchio(path, rng):
     spec = _spec(path)
