@@ -86,6 +86,16 @@ def test_sweep_equals_analyze_model1(name):
     assert py["deflection_peak.y"] > 0 and py["control_effort"] > 0
 
 
+def test_sweep_of_the_desired_force_equals_analyze():
+    """A swept ``task.F_d`` is the F_d each point's force metrics are measured against (the
+    analysis reads it from the point's config, not the base's)."""
+    cfg = smic.scenario("model1-wall").replace({"sim.t_final": 5.0})
+    _, (lo, hi) = _compare_sweep_with_analyze(cfg, [{"task.F_d": [1.5, 0.0, 0.0]},
+                                                    {"task.F_d": [3.0, 0.0, 0.0]}])
+    # the reference stops 2.25 N deep either way: the force errors differ by ~ the F_d change
+    assert hi["F_error"] - lo["F_error"] == pytest.approx(-1.5, abs=0.5)
+
+
 def test_sweep_equals_analyze_model2():
     cfg = smic.scenario("model2-wall")
     model = smic.get_model(cfg.model)
