@@ -161,6 +161,7 @@ T = 3.0             # s
 T_C = 1.0           # contact
 A = 1e-3            # m, deflection amplitude after contact (band 1.5e-4 m)
 L = 1.0             # s, its linear decay
+F_LOW = 0.99        # the settled force / F_d
 
 
 #: the signals of _synthetic by (prefix.member) -> channel role of Model.channel
@@ -190,6 +191,8 @@ def _synthetic(mutate=None):
     f = np.where(t < T_C - 1e-12, 0.0, np.where(t < 1.5, F_d * (1.5 - (t - T_C)), F_d))
     dip = (t >= 1.7 - 1e-12) & (t < 1.9 - 1e-12)
     f[dip] = 0.0
+    # settled 1 % short of F_d (inside the 2 % band) over the whole tail: F_error < 0, a sign
+    f[t >= 1.95 - 1e-12] = F_LOW * F_d
     # deflection: 2A sin before contact (ignored: t0 = t_c), -A (1 - (t - t_c) / L) after
     d = np.where(t < T_C - 1e-12, 2 * A * np.sin(7 * t),
                  -A * np.clip(1 - (t - T_C) / L, 0.0, None))
@@ -213,7 +216,7 @@ def _synthetic(mutate=None):
     b = cfg.analysis.deflection_band["y"]
     expected = {
         "t_contact": T_C,
-        "F_final": F_d, "F_error": 0.0, "F_peak": 1.5 * F_d,
+        "F_final": F_LOW * F_d, "F_error": (F_LOW - 1) * F_d, "F_peak": 1.5 * F_d,
         # the dip ends between its last sample (g = 0.95 F_d) and 1.9 s (g = -0.05 F_d)
         "F_settling_time": (1.9 - H + H * 0.95) - T_C,
         "contact_lost_time": int(np.count_nonzero(dip)) * H,
