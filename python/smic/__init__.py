@@ -21,6 +21,7 @@ from .simulate import prepare, simulate
 from .stability import StabilityWarning
 from .sweep import sweep  # noqa: E402  (needs pandas only when called)
 from .design import DesignWarning, design  # smic.design(cfg) -> (cfg, report), as documented
+from .linearize import linearize
 from .analysis import analyze
 from .export import export_controller
 
@@ -36,7 +37,7 @@ def __getattr__(name):
 __all__ = [
     "CompileError", "LimitWarning", "ModelSpec", "analyze", "cache_dir", "cache_entries", "clear_cache", "compile_model",
     "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
-    "StabilityWarning", "DesignWarning", "design",
+    "StabilityWarning", "DesignWarning", "design", "linearize",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",
     "simulate", "sweep", "to_toml", "export_controller", "__version__",
 ]
