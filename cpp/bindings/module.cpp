@@ -112,6 +112,7 @@ py::dict simulate(const smic::Model& model, const smic::RunOptions& options) {
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
+  py::register_exception<smic::LibraryMismatch>(m, "LibraryMismatch", PyExc_RuntimeError);
   m.doc() = "smic compiled core: generated model functions and the closed-loop simulator";
   m.def("list_models", &smic::list_models,
         "Names of the registered models: the built-ins, then runtime models in load order.");
@@ -181,15 +182,18 @@ PYBIND11_MODULE(_core, m) {
       py::return_value_policy::reference, py::arg("name"));
   m.def(
       "load_model_library",
-      [](const std::string& path) -> const smic::Model& {
+      [](const std::string& path, const std::string& expected_name,
+         const std::string& expected_key) -> const smic::Model& {
         try {
-          return smic::load_model_library(path);
+          return smic::load_model_library(path, expected_name, expected_key);
         } catch (const std::invalid_argument& e) {
           throw py::value_error(e.what());
         }
       },
-      py::return_value_policy::reference, py::arg("path"),
-      "Load a model library written by smic.compile_model; returns its registered model.");
+      py::return_value_policy::reference, py::arg("path"), py::arg("expected_name") = "",
+      py::arg("expected_key") = "",
+      "Load a model library written by smic.compile_model; returns its registered model. "
+      "LibraryMismatch if it is not the model expected_name or the build expected_key.");
   bind_options(m);
   m.def(
       "stage_functions",

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -345,7 +346,16 @@ const Model& get_model(const std::string& name) {
   throw std::invalid_argument("unknown model '" + name + "'; registered models: " + valid);
 }
 
-const Model& load_model_library(const std::string& path) {
+namespace {
+// The cache key the library says it was built for ("" if it has none).
+std::string build_key_of(void* handle) {
+  const auto* key = static_cast<const char*>(dlsym(handle, kBuildKeySymbol));
+  return key ? std::string(key, strnlen(key, 128)) : std::string();
+}
+}  // namespace
+
+const Model& load_model_library(const std::string& path, const std::string& expected_name,
+                                const std::string& expected_key) {
   // RTLD_LOCAL: two builds of one model (same symbol names) can live in one process.
   void* raw = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!raw) {
@@ -373,6 +383,16 @@ const Model& load_model_library(const std::string& path) {
   const ModelEntry* e = fn();
   if (!e) throw std::runtime_error("model library " + path + ": null model entry");
   Model model = build_model(*e, path);
+  if (!expected_name.empty() && model.name != expected_name)
+    throw LibraryMismatch("model library " + path + " holds model '" + model.name +
+                          "', not the requested '" + expected_name + "'");
+  if (!expected_key.empty()) {
+    const std::string key = build_key_of(raw);
+    if (key != expected_key)
+      throw LibraryMismatch("model library " + path + " was built for cache key '" +
+                            (key.empty() ? std::string("(none)") : key) + "', not '" +
+                            expected_key + "'");
+  }
   if (find_builtin(model.name))
     throw std::invalid_argument("model library " + path + ": '" + model.name +
                                 "' is the name of a built-in model; choose another name");

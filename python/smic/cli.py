@@ -315,8 +315,10 @@ def cmd_cache(args) -> int:
         print(f"smic model cache {root}: {len(entries)} build(s)")
         for e in entries:
             t = f"{e.compile_seconds:.1f} s" if e.compile_seconds is not None else "?"
+            held = ",".join(e.variants) + ("+lanes" if e.lanes else "")  # tells builds apart
             print(f"  {e.name:20s} {e.key[:16]}  {e.size_bytes / 1e6:7.2f} MB  built {e.created} "
-                  f"in {t}  {'ok' if e.ok else 'CORRUPTED (rebuilt on next use)'}")
+                  f"in {t}  {'ok' if e.ok else 'CORRUPTED (rebuilt on next use)'}  "
+                  f"[{held or '?'}]")
         return 0
     if args.model is not None:
         cached = sorted({e.name for e in cache_entries(root)})

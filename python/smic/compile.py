@@ -57,7 +57,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Mapping
 
-from . import _core
+from . import _cache_trust, _core
 from .exceptions import ConfigError, SmicError
 from .models import Model, register_loaded
 
@@ -95,7 +95,44 @@ def cache_dir() -> Path:
     if env:
         return Path(env).expanduser()
     xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "smic"
+    if xdg:
+        return Path(xdg).expanduser() / "smic"
+    try:
+        return Path.home() / ".cache" / "smic"
+    except RuntimeError:  # no HOME and no passwd entry
+        raise CompileError("no model cache: HOME is not set and the user has no home "
+                           "folder; set SMIC_CACHE_DIR to a writable folder") from None
+
+
+def _prepare_root(root: Path) -> None:
+    """Create the cache ``root`` (and ``models/``) if needed and check it may be used (owner,
+    mode: :mod:`smic._cache_trust`); CompileError saying what is wrong and what to do."""
+    _cache_trust.trusted_uids(), _cache_trust.trust_shared()  # ConfigError for a bad setting
+    for d in (root, root / "models"):
+        if os.path.lexists(d) and not d.is_dir():
+            raise CompileError(f"model cache {root}: {d} is a file, not a folder; remove it or "
+                               "set SMIC_CACHE_DIR (or cache=) to a folder")
+    made = not root.exists()
+    try:
+        (root / "models").mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        if not (root / "models").is_dir():  # read-only: a cache of hits may still be used
+            raise CompileError(f"model cache {root} cannot be created ({exc.strerror}); set "
+                               f"SMIC_CACHE_DIR (or cache=) to a writable folder"
+                               f"{' (HOME is not writable?)' if _is_home_cache(root) else ''}"
+                               ) from None
+    if made:  # a umask of 002 would leave it group-writable, and so untrusted
+        _cache_trust.private_mode(root)
+    bad = _cache_trust.root_problem(root)
+    if bad:
+        raise CompileError(f"model cache {root} is not trusted: {bad}. Use a cache of your own "
+                           "(SMIC_CACHE_DIR or cache=), or, for a cache shared on purpose, "
+                           f"set {_cache_trust.TRUSTED_UIDS_ENV}=<owner uid> and/or "
+                           f"{_cache_trust.TRUST_SHARED_ENV}=1 (docs/cache.md)")
+
+
+def _is_home_cache(root: Path) -> bool:
+    return not os.environ.get("SMIC_CACHE_DIR") and not os.environ.get("XDG_CACHE_HOME")
 
 
 def _codegen_dir() -> Path:
@@ -106,11 +143,13 @@ def _codegen_dir() -> Path:
 
 @functools.lru_cache(maxsize=None)
 def _codegen_fingerprint(root: str) -> str:
-    """SHA-256 of the code generator's sources and the ABI header (what generated code depends on)."""
+    """SHA-256 of the code generator's files: its sources, templates and the ABI header (what
+    generated code depends on)."""
     h = hashlib.sha256()
     base = Path(root)
-    for f in sorted([*base.rglob("*.py"), *base.rglob("*.h")]):
-        if "__pycache__" in f.parts:
+    # every file, not only *.py / *.h: a template or table the generator reads counts too
+    for f in sorted(base.rglob("*")):
+        if "__pycache__" in f.parts or f.suffix == ".pyc" or not f.is_file():
             continue
         h.update(str(f.relative_to(base)).encode())
         h.update(f.read_bytes())
@@ -153,6 +192,24 @@ def _compiler(cc_env: str | None) -> tuple[tuple[str, ...], str]:
     ident = os.path.realpath(cmd[0]) + " " + " ".join(cmd[1:]) + " | " + \
         (out.stdout.strip().splitlines() or [""])[0]
     return cmd, ident
+
+
+#: environment variables of gcc / clang that change what is compiled or linked (header and
+#: library search paths, the compiler's own programs); CFLAGS / LDFLAGS are not read at all
+COMPILER_ENV = ("CPATH", "C_INCLUDE_PATH", "GCC_EXEC_PREFIX", "COMPILER_PATH", "LIBRARY_PATH")
+
+
+def _compiler_env() -> dict:
+    """The set :data:`COMPILER_ENV` variables (in the key: a planted ``math.h`` on ``CPATH``
+    is another build)."""
+    return {k: os.environ[k] for k in COMPILER_ENV if os.environ.get(k)}
+
+
+def _compiler_ident() -> tuple[tuple[str, ...], str]:
+    """(command, identity) of the compiler, the identity with the compiler environment."""
+    cmd, ident = _compiler(os.environ.get("CC"))
+    env = _compiler_env()
+    return cmd, ident + (" | env " + json.dumps(env, sort_keys=True) if env else "")
 
 
 # --- the description ---------------------------------------------------------------------------
@@ -238,6 +295,7 @@ def build_key(spec, lanes: bool = False, variants=DEFAULT_GROUPS) -> tuple[str, 
     key) has no ``lanes`` entry.  ``variants``: the variant groups the library holds.
     """
     cmd, ident = _compiler(os.environ.get("CC"))
+    env = _compiler_env()
     record = {
         "spec": spec.flattened().to_dict(),  # URDF contents, not paths
         "codegen": _codegen_fingerprint(str(_codegen_dir())),
@@ -249,10 +307,17 @@ def build_key(spec, lanes: bool = False, variants=DEFAULT_GROUPS) -> tuple[str, 
         "variants": list(_groups(variants)),
         "isa": _isa(),
     }
+    if env:  # absent when unset: the keys of a plain environment stay as they were
+        record["compiler_env"] = env
     if lanes:
         record["lanes"] = _lane_target()
+    return _record_key(record), record
+
+
+def _record_key(record: dict) -> str:
+    """The key of a build record (also to check a ``build.json``: its key is its record's)."""
     text = json.dumps(record, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest(), record
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _smic_version() -> str:
@@ -273,6 +338,9 @@ class CacheEntry:
     created: str
     ok: bool  # library present and matching its recorded SHA-256
     compile_seconds: float | None = None
+    #: the variant groups the library holds, and whether it has the lane forms
+    variants: tuple = ()
+    lanes: bool = False
 
 
 def _entry_dir(root: Path, name: str, key: str) -> Path:
@@ -287,36 +355,85 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def _read_build(entry: Path) -> dict | None:
+def _read_build(entry: Path) -> dict:
+    """The entry's ``build.json`` ({} if missing, unreadable, truncated or not an object; the
+    fields a reader uses have their types, else they are left out)."""
     try:
-        return json.loads((entry / "build.json").read_text())
+        b = json.loads((entry / "build.json").read_text())
     except (OSError, ValueError):
-        return None
+        return {}
+    if not isinstance(b, dict):
+        return {}
+    kinds = {"name": str, "key": str, "library": str, "library_sha256": str, "created": str,
+             "record": dict, "variants": list, "seconds": dict, "objects": dict}
+    return {k: v for k, v in b.items() if k not in kinds or isinstance(v, kinds[k])}
+
+
+def _plain_name(name: str) -> bool:
+    """A file name inside its folder: no path separator, not ``.`` or ``..``, no NUL."""
+    return bool(name) and name not in (".", "..") and "/" not in name and "\0" not in name \
+        and (os.altsep is None or os.altsep not in name)
 
 
 def _valid(entry: Path, key: str | None = None) -> Path | None:
-    """The entry's library if the entry is complete and intact, else None."""
+    """The entry's library if the entry is complete and intact, else None: ``build.json``'s
+    key is its record's and the entry's name, its ``library`` a plain file name in the entry,
+    a regular file of the recorded SHA-256."""
     b = _read_build(entry)
-    if not b or (key is not None and b.get("key") != key):
+    bkey, record, name = b.get("key"), b.get("record"), b.get("name", "")
+    if not bkey or (key is not None and bkey != key) or record is None \
+            or _record_key(record) != bkey or entry.name != f"{name}-{bkey[:16]}":
         return None
-    lib = entry / str(b.get("library", ""))
+    if not _plain_name(b.get("library", "")):
+        return None
+    lib = entry / b["library"]
     try:
-        if lib.is_file() and _sha256(lib) == b.get("library_sha256"):
+        if lib.is_file() and not lib.is_symlink() and _sha256(lib) == b.get("library_sha256"):
             return lib
     except OSError:
         return None
     return None
 
 
+def _lock_file(path: Path, create: bool):
+    """The lock file ``path`` opened (None: it does not exist and cannot be created, a
+    read-only cache: nobody can change it, so no lock is needed)."""
+    try:
+        return open(path, "a+") if create else open(path)
+    except FileNotFoundError:
+        return None
+    except OSError:
+        if not create:
+            return None
+        return _lock_file(path, False)
+
+
 @contextmanager
-def _locked(path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a+") as f:
-        fcntl.flock(f.fileno(), fcntl.LOCK_EX)
-        try:
+def _locked(path: Path, shared: bool = False):
+    """Hold ``flock`` on ``path``: exclusive (build, clear) or shared (load).  Retried if the
+    file was removed meanwhile (clear_cache unlinks it), so two holders never lock two files."""
+    while True:
+        f = _lock_file(path, create=True)
+        if f is None:
+            if not shared:
+                raise CompileError(f"model cache {path.parent.parent}: cannot create the lock "
+                                   f"file {path} (read-only cache?); set SMIC_CACHE_DIR (or "
+                                   "cache=) to a writable folder")
             yield
-        finally:
-            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+            return
+        fcntl.flock(f.fileno(), fcntl.LOCK_SH if shared else fcntl.LOCK_EX)
+        try:
+            same = os.fstat(f.fileno()).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        f.close()  # unlinked or replaced while we waited: lock the file now there
+    try:
+        yield
+    finally:
+        fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+        f.close()
 
 
 def cache_entries(root: str | os.PathLike | None = None) -> list[CacheEntry]:
@@ -326,13 +443,26 @@ def cache_entries(root: str | os.PathLike | None = None) -> list[CacheEntry]:
     for d in sorted((base / "models").glob("*-*")):
         if not d.is_dir() or ".tmp-" in d.name:
             continue
-        b = _read_build(d) or {}
-        size = sum(f.stat().st_size for f in d.rglob("*") if f.is_file())
+        b = _read_build(d)
+        total = b.get("seconds", {}).get("total")
         out.append(CacheEntry(
             name=b.get("name", d.name.rsplit("-", 1)[0]), key=b.get("key", ""), path=d,
-            size_bytes=size, created=b.get("created", ""), ok=_valid(d) is not None,
-            compile_seconds=b.get("seconds", {}).get("total")))
+            size_bytes=_tree_size(d), created=b.get("created", ""), ok=_valid(d) is not None,
+            compile_seconds=total if isinstance(total, (int, float)) else None,
+            variants=tuple(g for g in b.get("variants", ()) if isinstance(g, str)),
+            lanes="lanes" in b.get("record", {})))
     return sorted(out, key=lambda e: e.created)
+
+
+def _tree_size(d: Path) -> int:
+    """Bytes under ``d``; files removed meanwhile (a concurrent clear) count 0."""
+    size = 0
+    for f in d.rglob("*"):
+        try:
+            size += f.stat().st_size if f.is_file() else 0
+        except OSError:
+            pass
+    return size
 
 
 def clear_cache(name: str | None = None, root: str | os.PathLike | None = None) -> int:
@@ -343,11 +473,32 @@ def clear_cache(name: str | None = None, root: str | os.PathLike | None = None) 
     base = Path(root) if root is not None else cache_dir()
     for e in cache_entries(base):
         if name is None or e.name == name:
-            with _locked(e.path.with_name(e.path.name + ".lock")):
+            lock = e.path.with_name(e.path.name + ".lock")
+            with _locked(lock):  # loads hold it shared: none is half-way through a dlopen
                 shutil.rmtree(e.path, ignore_errors=True)
-            e.path.with_name(e.path.name + ".lock").unlink(missing_ok=True)
+                lock.unlink(missing_ok=True)
             removed += 1
+    _remove_stale_temporaries(base, name)
     return removed
+
+
+def _remove_stale_temporaries(root: Path, name: str | None = None) -> None:
+    """Remove the ``<entry>.tmp-*`` folders of builds that no longer run (a killed compile):
+    a live build holds its entry's lock, so a folder whose lock can be taken is stale."""
+    for tmp in (root / "models").glob(f"{name or ''}*.tmp-*"):
+        entry = tmp.name.split(".tmp-", 1)[0]
+        if name is not None and entry.rsplit("-", 1)[0] != name:
+            continue
+        f = _lock_file(tmp.with_name(entry + ".lock"), create=True)
+        if f is None:
+            continue
+        with f:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:  # held: that build is running
+                continue
+            log.info("smic: removing %s (left by a build that did not finish)", tmp)
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 # --- compile -----------------------------------------------------------------------------------
@@ -408,10 +559,14 @@ def _reusable_objects(root: Path, name: str) -> dict:
     (a superset build compiles only the files that changed)."""
     out = {}
     for d in sorted((root / "models").glob(f"{name}-*")):
-        b = _read_build(d) if d.is_dir() and ".tmp-" not in d.name else None
-        for stem_, okey in ((b or {}).get("objects") or {}).items():
+        # linked into the new library: only the objects of entries nobody else could write
+        if ".tmp-" in d.name or _valid(d) is None or \
+                _cache_trust.problem(d, "dir") or _cache_trust.problem(d / "obj", "dir"):
+            continue
+        for stem_, okey in _read_build(d).get("objects", {}).items():
             obj = d / "obj" / f"{stem_}.o"
-            if obj.is_file():
+            if isinstance(okey, str) and _plain_name(stem_) and \
+                    _cache_trust.problem(obj, "file") is None:
                 out.setdefault(okey, obj)
     return out
 
@@ -436,7 +591,7 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> d
     except (ValueError, KeyError, TypeError) as exc:
         raise ConfigError(f"model {spec.name}: code generation failed: {exc}") from exc
     t_gen = time.perf_counter() - t0
-    cmd, ident = _compiler(os.environ.get("CC"))
+    cmd, ident = _compiler_ident()
     inc = [f"-I{gen.directory}", f"-I{ABI_DIR}"]
     (tmp / "obj").mkdir()
     unit_flags = _unit_flags()
@@ -455,9 +610,12 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> d
         obj = tmp / "obj" / (src.stem + ".o")
         t = time.perf_counter()
         if okeys[src] in reuse:  # the same C, compiler and flags: the object of an earlier build
-            shutil.copyfile(reuse[okeys[src]], obj)
-            seconds[src.name] = cpu_seconds[src.name] = 0.0
-            return
+            try:
+                shutil.copyfile(reuse[okeys[src]], obj)
+                seconds[src.name] = cpu_seconds[src.name] = 0.0
+                return
+            except OSError:  # that build was removed meanwhile: compile the file
+                log.info("smic: %s vanished, compiling %s", reuse[okeys[src]], src.name)
         cpu = _run([*cmd, *flags_of(src), *SHARED_FLAGS, *inc, "-c", str(src), "-o", str(obj)],
                    tmp, f"compiling {src.name}")
         seconds[src.name] = round(time.perf_counter() - t, 3)
@@ -471,6 +629,7 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> d
     lib = f"libsmic_{spec.name}.{secrets.token_hex(4)}.so"
     t_link = time.perf_counter()
     objs = [tmp / "obj" / (s.stem + ".o") for s in gen.sources]
+    objs.append(_key_object(cmd, key, tmp))
     _run([*cmd, "-shared", "-o", str(tmp / lib), *map(str, objs), "-lm"], tmp,
          "linking the model library")
     t_end = time.perf_counter()
@@ -493,6 +652,19 @@ def _build(spec, key: str, record: dict, tmp: Path, jobs: int, reuse: dict) -> d
     }
 
 
+def _key_object(cmd, key: str, tmp: Path) -> Path:
+    """Compile the object that names the library's cache key (``smic_build_key``, checked by
+    the core when the library is loaded: a library of another build never passes as this one)."""
+    src = tmp / "obj" / "smic_build_key.c"
+    src.write_text("/* smic: the cache key this library was built for (checked at load) */\n"
+                   "__attribute__((visibility(\"default\"))) const char smic_build_key[] = "
+                   f"\"{key}\";\n")
+    obj = src.with_suffix(".o")
+    _run([*cmd, *RARE_C_FLAGS, *SHARED_FLAGS, "-c", str(src), "-o", str(obj)], tmp,
+         "compiling the key object")
+    return obj
+
+
 def _same_but_content(a: dict, b: dict) -> bool:
     """Two build records that differ at most in what the library holds (variant groups, lane
     forms): the same description, generator, compiler and flags."""
@@ -502,24 +674,27 @@ def _same_but_content(a: dict, b: dict) -> bool:
     return bare(a) == bare(b)
 
 
-def _find_cached(root: Path, spec, lanes: bool, groups) -> Path | None:
-    """An intact cached library of ``spec`` holding at least ``groups`` (and the lane forms if
-    ``lanes``): the entry of exactly that build, else any build of the same description with
-    more groups or with lane forms (the same results), newest first."""
+def _find_cached(root: Path, spec, lanes: bool, groups) -> tuple[Path, str] | None:
+    """``(entry, key)`` of an intact cached library of ``spec`` holding at least ``groups``
+    (and the lane forms if ``lanes``): the entry of exactly that build (trusted or not: the
+    loader says why not), else any trusted build of the same description with more groups or
+    with lane forms (the same results), newest first."""
     key, record = build_key(spec, lanes=lanes, variants=groups)
-    lib = _valid(_entry_dir(root, spec.name, key), key)
-    if lib is not None:
-        return lib
+    entry = _entry_dir(root, spec.name, key)
+    if _valid(entry, key) is not None:
+        return entry, key
     for e in sorted(cache_entries(root), key=lambda e: e.created, reverse=True):
-        b = _read_build(e.path) or {}
-        rec = b.get("record") or {}
+        rec = _read_build(e.path).get("record", {})
         if e.name != spec.name or not e.ok or not _same_but_content(rec, record):
             continue
         same_cpu = ("lanes" not in rec and not lanes) or rec.get("lanes") == _lane_target()
         if set(groups) <= set(rec.get("variants", ())) and same_cpu:
-            lib = _valid(e.path, b.get("key"))
-            if lib is not None:
-                return lib
+            lib = _valid(e.path, e.key)
+            bad = lib is not None and _cache_trust.entry_problem(e.path, lib)
+            if bad:
+                log.warning("smic: not using the cached build %s: %s", e.path, bad)
+            elif lib is not None:
+                return e.path, e.key
     return None
 
 
@@ -576,25 +751,77 @@ def compile_model(spec, *, cache: str | os.PathLike | None = None, force: bool =
         raise ConfigError(f"lanes = {lanes!r}: expected True (also build the lane forms) or "
                           "False")
     root = Path(cache).expanduser() if cache is not None else cache_dir()
+    _prepare_root(root)
     loaded, held, held_lanes = ((None, (), False) if force
                                 else _loaded_superset(root, spec, lanes, groups))
     if loaded is not None:  # never replace a loaded build by one with fewer variant groups
         return loaded
     # nor by one lacking what it holds (e.g. lanes=True after variants="all"): keep it
     groups, lanes = _groups([*groups, *held]), lanes or held_lanes
-    lib = None if force else _find_cached(root, spec, lanes, groups)
+    # a clear or a forced rebuild elsewhere may remove an entry between finding and loading
+    # it, and an entry whose library is not its build is removed: look again, a few times
+    for _ in range(_ATTEMPTS):
+        found = None if force else _find_cached(root, spec, lanes, groups)
+        if found is None:
+            core = _build_and_load(spec, root, lanes, groups, jobs, force)
+        else:
+            with _locked(_lock_of(found[0]), shared=True):
+                core = _load_entry(spec, *found)
+        if core is not None:
+            return register_loaded(Model(core))
+        force = False
+    raise CompileError(f"model {spec.name}: the cache entry in {root} kept changing while it "
+                       f"was loaded ({_ATTEMPTS} attempts: another process clearing or "
+                       "rebuilding it?); try again")
+
+
+#: how often compile_model looks for an entry again that vanished or failed its check
+_ATTEMPTS = 3
+
+
+def _lock_of(entry: Path) -> Path:
+    return entry.with_name(entry.name + ".lock")
+
+
+def _build_and_load(spec, root: Path, lanes: bool, groups, jobs, force: bool):
+    """Build the entry of exactly this build (unless another process just did) and load it,
+    under the entry's lock; the core model, or None if the build does not load as itself."""
+    key, record = build_key(spec, lanes=lanes, variants=groups)
+    entry = _entry_dir(root, spec.name, key)
+    _remove_stale_temporaries(root)  # of every model: a killed compile leaves one
+    with _locked(_lock_of(entry)):
+        lib = None if force else _valid(entry, key)  # another process may have built it
+        if lib is None:
+            _build_entry(spec, key, record, root, entry, jobs)
+        return _load_entry(spec, entry, key)
+
+
+def _load_entry(spec, entry: Path, key: str):
+    """Load the entry's library as model ``spec.name`` of build ``key`` (the caller holds the
+    entry's lock): the core model; None if the entry vanished, or if its library is not that
+    model and build (then the entry is removed, and rebuilt by the caller).
+
+    Raises
+    ------
+    CompileError
+        The entry is not trusted (:mod:`smic._cache_trust`: checked before ``dlopen``, which
+        runs the library's code), or the library does not load.
+    """
+    lib = _valid(entry, key)
     if lib is None:
-        key, record = build_key(spec, lanes=lanes, variants=groups)
-        entry = _entry_dir(root, spec.name, key)
-        with _locked(entry.with_name(entry.name + ".lock")):
-            lib = None if force else _valid(entry, key)  # another process may have built it
-            if lib is None:
-                lib = _build_entry(spec, key, record, root, entry, jobs)
+        return None
+    bad = _cache_trust.entry_problem(entry, lib)
+    if bad:
+        raise CompileError(f"model {spec.name}: refusing to load the cached build {entry}: "
+                           f"{bad}. {_cache_trust.hint(spec.name)}")
     try:
-        core = _core.load_model_library(str(lib))
+        return _core.load_model_library(str(lib), spec.name, key)
+    except _core.LibraryMismatch as exc:
+        log.warning("smic: %s; removing the cache entry %s (rebuilt)", exc, entry)
+        shutil.rmtree(entry, ignore_errors=True)
+        return None
     except (RuntimeError, ValueError) as exc:
         raise CompileError(f"model {spec.name}: {exc}") from None
-    return register_loaded(Model(core))
 
 
 def _loaded_superset(root: Path, spec, lanes: bool, groups):
@@ -616,10 +843,12 @@ def _loaded_superset(root: Path, spec, lanes: bool, groups):
     if not b or _valid(entry, b.get("key")) is None:
         return None, (), False
     _, record = build_key(spec, lanes=lanes, variants=groups)
-    rec = b.get("record") or {}
+    rec = b.get("record", {})
     if not _same_but_content(rec, record):
         return None, (), False
-    held, held_lanes = tuple(rec.get("variants", ())), "lanes" in rec
+    # what the loaded library holds (its manifest), not what build.json claims
+    held = tuple(m.manifest.get("variants", {}).get("built", ()))
+    held_lanes = bool(m.manifest.get("lanes", {}).get("widths"))
     if not set(groups) <= set(held) or (lanes and not held_lanes):
         return None, held, held_lanes
     return m, held, held_lanes
@@ -627,17 +856,22 @@ def _loaded_superset(root: Path, spec, lanes: bool, groups):
 
 def _build_entry(spec, key: str, record: dict, root: Path, entry: Path, jobs) -> Path:
     """Build ``entry`` (the caller holds its lock); return its verified library."""
-    if entry.exists():
-        log.info("smic: rebuilding %s (cache entry %s is incomplete or corrupted)",
-                 spec.name, entry)
-        shutil.rmtree(entry)
     tmp = entry.with_name(f"{entry.name}.tmp-{os.getpid()}-{secrets.token_hex(3)}")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
+    try:
+        if os.path.lexists(entry):
+            log.info("smic: rebuilding %s (cache entry %s is incomplete, corrupted or forced)",
+                     spec.name, entry)
+            shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
+        tmp.mkdir(parents=True)
+    except OSError as exc:
+        raise CompileError(f"model {spec.name}: cannot write the cache entry {entry} "
+                           f"({exc.strerror}): is the cache read-only? Set SMIC_CACHE_DIR (or "
+                           "cache=) to a writable folder") from None
     try:
         b = _build(spec, key, record, tmp, jobs or min(4, os.cpu_count() or 1),
                    _reusable_objects(root, spec.name))
         (tmp / "build.json").write_text(json.dumps(b, indent=1) + "\n")
+        _cache_trust.private_mode(tmp)
         os.replace(tmp, entry)
     except BaseException as exc:
         failed_log = tmp / "compile.log"
@@ -649,6 +883,9 @@ def _build_entry(spec, key: str, record: dict, root: Path, entry: Path, jobs) ->
         shutil.rmtree(tmp, ignore_errors=True)
         if kept is not None and isinstance(exc, CompileError):
             raise CompileError(f"{exc}\n(full compiler output: {kept})") from None
+        if isinstance(exc, OSError):  # disk full, or the cache removed under the build
+            raise CompileError(f"model {spec.name}: writing the cache entry {entry} failed: "
+                               f"{exc}") from None
         raise
     log.info("smic: compiled %s (variant groups %s) in %.2f s into %s", spec.name,
              ", ".join(b["variants"]), b["seconds"]["total"], entry)
@@ -688,8 +925,13 @@ def ensure_functions(model: str, names, cache: str | os.PathLike | None = None) 
     held = m.manifest["variants"]["built"]
     log.info("smic: model %s: compiling the variant group(s) %s for %s (first use)", model,
              ", ".join(sorted(need)), ", ".join(missing))
-    return compile_model(m.spec, cache=cache, lanes=bool(m.manifest["lanes"]["widths"]),
-                         variants=[*held, *need])
+    out = compile_model(m.spec, cache=cache, lanes=bool(m.manifest["lanes"]["widths"]),
+                        variants=[*held, *need])
+    still = [n for n in missing if n not in out.functions]
+    if still:  # never hand out a model that lacks what the run will call
+        raise CompileError(f"model {model}: the build of variant group(s) "
+                           f"{', '.join(sorted(need))} lacks {', '.join(still)} ({out.library})")
+    return out
 
 
 def is_cached(spec, cache: str | os.PathLike | None = None, lanes: bool = False,
@@ -698,8 +940,12 @@ def is_cached(spec, cache: str | os.PathLike | None = None, lanes: bool = False,
     the cache without building it."""
     spec = _as_spec(spec)
     root = Path(cache).expanduser() if cache is not None else cache_dir()
-    return _find_cached(root, spec, lanes,
-                        _groups(DEFAULT_GROUPS if variants is None else variants)) is not None
+    found = _find_cached(root, spec, lanes,
+                         _groups(DEFAULT_GROUPS if variants is None else variants))
+    if found is None or _cache_trust.root_problem(root):
+        return False
+    lib = _valid(*found)
+    return lib is not None and _cache_trust.entry_problem(found[0], lib) is None
 
 
 def _builtins() -> list[str]:

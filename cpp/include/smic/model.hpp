@@ -2,6 +2,7 @@
 #pragma once
 
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -107,10 +108,23 @@ bool is_builtin_model(const std::string& name);
 /// name of a registered runtime model but other content becomes what get_model(name) returns
 /// (models handed out before keep working: libraries are never unloaded).
 /// The library is closed again on every failure.
+/// `expected_name` / `expected_key` (if not empty): the model name and the cache key
+/// (`smic_build_key`, written by smic.compile) the library must carry; checked before it is
+/// registered, so a library of another model or build never stands in for the requested one.
 /// @throws std::runtime_error if the library cannot be loaded, was built for another model
 ///         ABI, or its entry or function table does not match what the core expects (struct
 ///         size, function inputs / outputs and their sizes, offsets);
+///         LibraryMismatch if it is not the expected model or build;
 ///         std::invalid_argument if it is named like a built-in model.
-const Model& load_model_library(const std::string& path);
+const Model& load_model_library(const std::string& path, const std::string& expected_name = "",
+                                const std::string& expected_key = "");
+
+/// A model library that is not the model or build it was loaded as (a stale or swapped file).
+struct LibraryMismatch : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// The symbol holding a runtime library's cache key (a NUL-terminated hex string).
+inline constexpr const char* kBuildKeySymbol = "smic_build_key";
 
 }  // namespace smic
