@@ -12,12 +12,19 @@ The cache
 One directory per build under ``<cache>/models/<name>-<key16>/``, where ``<cache>`` is
 ``$SMIC_CACHE_DIR``, else ``$XDG_CACHE_HOME/smic``, else ``~/.cache/smic``.  The key is the SHA-256
 of everything the library depends on: the canonical description, the code generator's sources
-and the ABI header, the CasADi version, the compiler's identity (path and ``--version``) and
-flags, and the smic version.  A second call with the same key loads the cached library without
-importing CasADi (well under 100 ms).  ``build.json`` records the key and the SHA-256 of the
-library; an entry whose library is missing or does not match is treated as corrupted and rebuilt.
-Builds are serialised per key by an exclusive ``flock`` on ``<entry>.lock`` and published by an
-atomic rename, so concurrent processes compiling the same model build it once and all load it.
+and the ABI header, the CasADi version, the compiler's identity (path and ``--version``),
+environment (:data:`COMPILER_ENV`) and flags, and the smic version.  A second call with the
+same key loads the cached library without importing CasADi (well under 100 ms).
+``build.json`` records the key and the SHA-256 of the library; an entry whose library is
+missing or does not match is treated as corrupted and rebuilt.  Builds (and clears) are
+serialised per key by an exclusive ``flock`` on ``<entry>.lock``, loads hold it shared, and
+builds are published by an atomic rename, so concurrent processes compiling the same model
+build it once and all load it.
+
+Trust (docs/cache.md): ``dlopen`` runs a library's constructors, so a library is loaded only if
+its entry passes :mod:`smic._cache_trust` (owner and mode, like git's ``safe.directory``), and
+the core then checks that it is the requested model and build (its compiled-in
+``smic_build_key``) before registering it.
 
 Variant groups: what is compiled
 --------------------------------
