@@ -117,7 +117,7 @@ def private_mode(path: Path) -> None:
 def hint(name: str) -> str:
     """What the user can do about an untrusted entry of model ``name``."""
     return (f"smic does not load a library another user could have written (dlopen runs its "
-            f"code). If you trust its owner (a shared cache), set {TRUSTED_UIDS_ENV}=<uid>"
-            f"{f' and {TRUST_SHARED_ENV}=1' if not trust_shared() else ''}; otherwise remove "
+            f"code). If it is a shared cache you trust, set {TRUSTED_UIDS_ENV}=<owner uid> "
+            f"(another owner) and/or {TRUST_SHARED_ENV}=1 (group-writable); otherwise remove "
             f"the build: `smic cache clear --model {name}` or smic.compile_model(..., "
             "force=True) (docs/cache.md)")

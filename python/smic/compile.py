@@ -139,7 +139,11 @@ def _prepare_root(root: Path) -> None:
 
 
 def _is_home_cache(root: Path) -> bool:
-    return not os.environ.get("SMIC_CACHE_DIR") and not os.environ.get("XDG_CACHE_HOME")
+    """Whether ``root`` is the default under HOME (its error then names HOME)."""
+    try:
+        return root == Path.home() / ".cache" / "smic"
+    except RuntimeError:
+        return False
 
 
 def _codegen_dir() -> Path:
