@@ -49,6 +49,11 @@ def test_unknown_keys_suggest(cfg):
         cfg.replace({"controller.ks": 1.0})
     with pytest.raises(ConfigError, match=r"unknown section 'simm'; did you mean 'sim'"):
         cfg.replace({"simm.dt": 1.0})
+    # a section name spelled out in full ([simulation]) is an abbreviation's long form
+    d = cfg.to_dict()
+    d["simulation"] = d.pop("sim")
+    with pytest.raises(ConfigError, match=r"config.simulation: unknown key; did you mean 'sim'"):
+        smic.Config.from_dict(d)
 
 
 def test_unknown_names(cfg):

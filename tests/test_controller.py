@@ -4,6 +4,8 @@ V-16 and V-17 are in ``tests/verification/``."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -156,8 +158,22 @@ def test_fast_laws_run_and_damp_a_stiff_base(model1):
     amp_free = np.max(np.abs(y_free[late] - y_free[-1]))
     amp_fast = np.max(np.abs(y_fast[late] - y_fast[-1]))
     assert amp_fast < 0.3 * amp_free
-    r_eta = smic.simulate(cfg, {"controller.fast": "eta", "controller.K_p": [[0.0, 0.0]] * 3})
+    with pytest.warns(smic.SettingWarning, match="the fast law adds nothing"):
+        r_eta = smic.simulate(cfg, {"controller.fast": "eta",
+                                    "controller.K_p": [[0.0, 0.0]] * 3})
     np.testing.assert_allclose(r_eta["q.y"], y_free, atol=1e-12)  # zero gain == no fast law
+
+
+def test_a_fast_law_with_zero_gain_warns_once_and_a_real_one_does_not():
+    cfg = smic.scenario("model1-wall").replace({"sim.t_final": 0.05, "controller.fast": "ydot"})
+    assert cfg.controller.inactive_settings()
+    with pytest.warns(smic.SettingWarning, match=r"controller.fast = 'ydot' with controller.K_p"):
+        smic.simulate(cfg)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        smic.simulate(cfg)  # the same Config: said once
+        smic.simulate(cfg.replace({"controller.K_p": 0.5}))
+        smic.simulate(cfg.replace({"controller.fast": "none"}))
 
 
 def test_d2_end_effector_task_with_base_in_the_null_space():

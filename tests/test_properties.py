@@ -74,7 +74,7 @@ def valid_overrides(draw, base):
     ov["controller.contact_force_compensation"] = draw(st.booleans())
     if draw(st.booleans()):
         ov["controller.fast"] = "ydot"
-        ov["controller.K_p"] = draw(st.floats(0.0, 5.0))
+        ov["controller.K_p"] = draw(st.floats(0.01, 5.0))  # 0 warns (SettingWarning)
     if draw(st.booleans()):  # the controller's model differs from the plant (mismatch)
         e = draw(st.sampled_from(_entries(base)))
         ov[f"controller.model.{e['name']}"] = float(e["default"]) * draw(st.floats(0.8, 1.25))

@@ -13,7 +13,7 @@ from ._version import __version__
 from .compile import CompileError, cache_dir, cache_entries, clear_cache, compile_model
 from .config import Config, to_toml
 from .documents import load_config
-from .exceptions import ConfigError, LimitWarning, SimulationError, SmicError
+from .exceptions import ConfigError, LimitWarning, SettingWarning, SimulationError, SmicError
 from .models import Model, get_model, list_models
 from .result import SimResult
 from .scenarios import list_scenarios, scenario
@@ -36,7 +36,7 @@ def __getattr__(name):
 
 __all__ = [
     "CompileError", "LimitWarning", "ModelSpec", "analyze", "cache_dir", "cache_entries", "clear_cache", "compile_model",
-    "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
+    "Config", "ConfigError", "Model", "SettingWarning", "SimResult", "SimulationError", "SmicError",
     "StabilityWarning", "DesignWarning", "design", "linearize",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",
     "simulate", "sweep", "to_toml", "export_controller", "__version__",

@@ -20,3 +20,8 @@ class SimulationError(SmicError, RuntimeError):
 class LimitWarning(UserWarning):
     """A run left a position or velocity limit (``sim.limits = "warn"``): one per run, naming
     the coordinate, the worst value, the limit and when."""
+
+
+class SettingWarning(UserWarning):
+    """A setting that does nothing in this run (e.g. a fast law selected with a zero gain):
+    the message names the field, its value and what would make it act."""

@@ -21,7 +21,7 @@ from .compile import ensure_functions
 from .config import Config, ControllerConfig
 from .config.paths import touches
 from .control import compensator_gains
-from .exceptions import ConfigError, LimitWarning, SimulationError
+from .exceptions import ConfigError, LimitWarning, SettingWarning, SimulationError
 from .models import Model, get_model
 from .result import SimResult
 from .stability import check_dt
@@ -515,6 +515,7 @@ class PointPreparer:
 class _Prepared:
     run: RunInputs     # never mutated (simulate copies before changing a field)
     dt_ok: set         # u_fixed keys whose dt check passed without a warning
+    settings_warned: bool = False  # the config's inactive settings were warned
 
 
 # id(Config) -> (weak reference, _Prepared).  A Config is immutable, so the same object always
@@ -565,6 +566,10 @@ def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
                           f"{type(config).__name__}")
     cfg = config.replace(overrides) if overrides else config
     entry = _prepared(cfg)
+    if not entry.settings_warned:  # once per Config object, as the dt check
+        entry.settings_warned = True
+        for msg in cfg.controller.inactive_settings():
+            warnings.warn(msg, SettingWarning, stacklevel=2)
     run = entry.run
     model = get_model(cfg.model)
     if u_fixed is not None:

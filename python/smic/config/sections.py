@@ -358,6 +358,18 @@ class ControllerConfig:
     gains: str = ""
     given: tuple = ()
 
+    def inactive_settings(self) -> list[str]:
+        """The settings of this section that select something which does nothing (one message
+        each; :func:`smic.simulate` warns them with :class:`smic.SettingWarning`)."""
+        out = []
+        if (self.fast != "none" and self.gains != "auto"
+                and not any(float(v) != 0.0 for row in self.K_p for v in
+                            (row if isinstance(row, tuple) else (row,)))):
+            out.append(f"controller.fast = {self.fast!r} with controller.K_p = 0: the fast law "
+                       "adds nothing (the run equals fast = 'none'); give controller.K_p, or "
+                       "controller.gains = \"auto\" to design it")
+        return out
+
     @staticmethod
     def from_dict(path, d, model) -> "ControllerConfig":
         _check_keys(path, d, [f.name for f in fields(ControllerConfig)])

@@ -43,7 +43,12 @@ def _note(path, value, kind, **rule) -> None:
 
 
 def _suggest(key, options) -> str:
-    close = difflib.get_close_matches(str(key), [str(o) for o in options], n=1)
+    options = [str(o) for o in options]
+    close = difflib.get_close_matches(str(key), options, n=1)
+    if not close:  # an abbreviation spelled out ("simulation" for "sim") or the reverse
+        k = str(key).lower()
+        close = [o for o in options if min(len(o), len(k)) >= 3
+                 and (k.startswith(o.lower()) or o.lower().startswith(k))][:1]
     return f"; did you mean {close[0]!r}?" if close else ""
 
 
