@@ -101,7 +101,8 @@ POINTS = [
     {"environment.surface.offset": 0.8},      # the placement against the initial pose
     {"sim.dt": 1e-4},
     {"sim.integrator": "heun", "sim.qd0": [0.0, 0.0, 0.01, 0.0]},
-    {"task.reference.1.velocity": 0.02, "task.F_d": 5.0},
+    {"task.reference.1.velocity": 0.02, "task.F_d": [5.0, 0.0, 0.0]},
+    {"task.force": 3.0},                      # F_d and the reference's stop together
     {"task.secondary": ["x_b"]},
 ]
 
@@ -141,7 +142,9 @@ def test_only_the_stages_that_read_a_path_are_redone():
     assert redo(["controller.fast"]) == {"controller", "nominal"}
     assert redo(["sim.dt"]) == {"run"}
     assert {"params", "initial", "reference", "surface"} <= redo(["plant.k"])
-    assert redo(["environment.surface.offset"]) == {"surface"}
+    # the reference places task.force's contact set point on the surface
+    assert redo(["environment.surface.offset"]) == {"surface", "reference"}
+    assert redo(["task.force"]) == {"reference", "run"}
     assert redo(["sim"]) >= {"initial", "reference", "surface", "limits", "run", "nominal"}
 
 

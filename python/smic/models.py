@@ -138,6 +138,8 @@ class Model:
         self.task_angles = tuple(bool(r["angle"]) for r in self.roles["task_rows"])
         self.actuated = tuple(a["coordinate"] for a in self.roles["actuated"])
         self.ee_axes = tuple(self.roles["end_effector_axes"])
+        #: (m, end-effector axes): the task force of a world force f is ``force_map @ f``
+        self.force_map = tuple(tuple(float(v) for v in row) for row in mf["task"]["force_map"])
         self.limits = MappingProxyType({
             lim["coordinate"]: MappingProxyType({k: v for k, v in lim.items()
                                                  if k != "coordinate"})

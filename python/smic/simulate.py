@@ -8,6 +8,7 @@ batches, go through it.
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 import weakref
 from dataclasses import dataclass
@@ -219,9 +220,11 @@ def _pack(layout: Mapping, values: Mapping, base=None, skip=frozenset()) -> np.n
     return out
 
 
-def _reference(row, x_init, path) -> tuple[float, float, list]:
-    """Start, initial velocity and blends ``[t0, dv, T, kind]`` (kind 0: velocity blend,
-    1: position move; the computed stop blend last) of one task row."""
+def _reference(row, x_init, path, target=None) -> tuple[float, float, list, float | None]:
+    """Start, initial velocity, blends ``[t0, dv, T, kind]`` (kind 0: velocity blend,
+    1: position move; the computed stop blend last) and stop target (None: no stop) of one
+    task row; ``target`` (the contact set point of ``task.force``) replaces the row's own
+    stop."""
     x0 = x_init if row.start is None else row.start
     blends = [list(b) for b in row.blends]
     moves = [list(b) for b in row.moves]
@@ -229,11 +232,18 @@ def _reference(row, x_init, path) -> tuple[float, float, list]:
         cur = x0
         for mv in moves:
             mv[1], cur = mv[1] - cur, mv[1]
-    target = row.stop_at if row.stop_at is not None else (
-        None if row.stop_offset is None else x0 + row.stop_offset)
+    forced = target is not None
+    if not forced:
+        target = row.stop_at if row.stop_at is not None else (
+            None if row.stop_offset is None else x0 + row.stop_offset)
     if target is not None:
         v_f = row.velocity + sum(b[1] for b in blends)
         if abs(v_f) < 1e-15:
+            if forced:
+                raise ConfigError(
+                    f"task.force: {path} ends at rest (velocity 0), so no stop can place the "
+                    f"contact set point {target:.6g}; give the row a velocity toward the "
+                    "surface")
             raise ConfigError(f"{path}: a stop target needs a nonzero final velocity")
         t_e = max([b[0] + b[2] for b in blends + moves], default=0.0)
         # position at t_e without the stop: x0 + v0 t_e + sum dv T (Si(min(u,1)) + max(u-1,0))
@@ -246,7 +256,7 @@ def _reference(row, x_init, path) -> tuple[float, float, list]:
             raise ConfigError(f"{path}: stop target {target} is reached before the other blends "
                               f"end (stop would start at {t_s:.4g} s < {t_e:.4g} s)")
         blends.append([t_s, -v_f, T])
-    return x0, row.velocity, [b + [0] for b in blends] + [b + [1] for b in moves]
+    return x0, row.velocity, [b + [0] for b in blends] + [b + [1] for b in moves], target
 
 
 def _case_of(n) -> str:
@@ -322,24 +332,90 @@ def _stage_initial(model: Model, cfg: Config, outs) -> _Out:
                 {"x_task0": x_task0, "pe0": pe0})
 
 
+def surface_offset(cfg: Config, pe0) -> float:
+    """The surface's plane offset ``n . p = offset`` in the world [m] (``origin = "initial"``:
+    from the end effector's initial ``n . p_e(0)``)."""
+    surf = cfg.environment.surface
+    return surf.offset + (float(np.array(surf.normal) @ pe0) if surf.origin == "initial" else 0.0)
+
+
+def force_set_point(model: Model, cfg: Config, pe0) -> tuple[int, float]:
+    """``(row, target)``: the task row that takes ``task.force`` and the stop of its reference
+    at the contact set point ``n . p = offset + force / K_w`` (an axis-aligned surface)."""
+    surf = cfg.environment.surface
+    n = np.array(surf.normal)
+    fmap = np.array(model.force_map)
+    rows = [i for i in range(model.m) if np.any(fmap[i] @ n != 0.0)]
+    axes = np.flatnonzero(n)
+    if len(rows) != 1 or len(axes) != 1 or not np.array_equal(
+            np.abs(fmap[rows[0]]), np.eye(len(n))[axes[0]]):
+        raise ConfigError(
+            f"task.force: the surface normal {list(surf.normal)} is not along the axis of one "
+            f"task row (rows taking a force: {[model.task_rows[i] for i in rows]}); give "
+            "task.F_d and each row's reference stop instead")
+    k, a = rows[0], int(axes[0])
+    depth = cfg.task.force / surf.stiffness
+    # the row's value is fmap[k, a] * p_a, and n_a p_a = offset + depth on the set point
+    return k, float(fmap[k, a] * (surface_offset(cfg, pe0) + depth) / n[a])
+
+
+def force_mismatch(model: Model, cfg: Config, meta: Mapping) -> str | None:
+    """A message when the reference's stop does not produce the desired force (``task.F_d``
+    given without ``task.force``): at rest the target impedance gives ``K_m e = -K_f e_f``, so
+    the force settles at ``(K_m F_set + K_f K_w F) / (K_m + K_f K_w)`` with ``F_set = K_w`` times
+    the stop's depth behind the surface -- ``F`` only when the stop is the contact set point."""
+    surf, c = cfg.environment.surface, cfg.controller
+    if cfg.task.force is not None or not surf.enabled or surf.stiffness <= 0:
+        return None
+    n, fmap = np.array(surf.normal), np.array(model.force_map)
+    rows = [i for i in range(model.m) if cfg.task.F_d[i] != 0.0]
+    axes = np.flatnonzero(n)
+    if len(rows) != 1 or len(axes) != 1 or fmap[rows[0]] @ n == 0.0:
+        return None  # an oblique surface or several force rows: no one-row prediction
+    k, a = rows[0], int(axes[0])
+    stop = meta.get(f"reference_stop.{model.task_rows[k]}")
+    K_m, K_f = np.array(c.K_m, dtype=float), np.array(c.K_f, dtype=float)
+    if stop is None or fmap[k, a] == 0.0 or K_m.ndim != 2:
+        return None
+    K_w, offset = float(surf.stiffness), float(meta["surface_position"])
+    force = cfg.task.F_d[k] / float(fmap[k] @ n)  # along the normal, positive pressing
+    with np.errstate(all="ignore"):  # an absurd stiffness: no prediction, no warning
+        F_set = K_w * (float(n[a]) * stop / float(fmap[k, a]) - offset)
+        km, kf = float(K_m[k, k]), float(K_f[k, k]) * K_w
+        F_ss = (km * F_set + kf * force) / (km + kf) if km + kf > 0 else F_set
+    if not math.isfinite(F_ss) or abs(F_ss - force) <= 0.02 * abs(force):
+        return None
+    row = model.task_rows[k]
+    return (f"task.F_d = {cfg.task.F_d[k]:g} N on row {row}, but its reference stops at "
+            f"{stop:.6g} (the surface is at {offset:.6g}, {K_w:g} N/m): the force will settle "
+            f"near {F_ss:.4g} N, not {force:g} N; task.force = {force:g} places the stop at "
+            "the contact set point")
+
+
 def _stage_reference(model: Model, cfg: Config, outs) -> _Out:
     x_task0 = outs["initial"].inner["x_task0"]
     m = model.m
-    ref_x0, ref_v0, blends = np.zeros(m), np.zeros(m), []
+    forced = (None if cfg.task.force is None
+              else force_set_point(model, cfg, outs["initial"].inner["pe0"]))
+    ref_x0, ref_v0, blends, stops = np.zeros(m), np.zeros(m), [], {}
     for i, row in enumerate(cfg.task.reference):
-        ref_x0[i], ref_v0[i], b = _reference(row, float(x_task0[i]), f"task.reference.{i}")
+        target = forced[1] if forced is not None and forced[0] == i else None
+        ref_x0[i], ref_v0[i], b, stop = _reference(row, float(x_task0[i]),
+                                                   f"task.reference.{i}", target)
         blends += [[i, *bb] for bb in b]
+        if stop is not None:
+            stops[f"reference_stop.{model.task_rows[i]}"] = float(stop)
     return _Out({"ref_x0": ref_x0, "ref_v0": ref_v0,
                  "blends": np.array(blends, dtype=float).reshape(-1, 5)},
-                {f"reference_velocity.{name}": float(ref_v0[i])
-                 for i, name in enumerate(model.task_rows)}, {})
+                {**{f"reference_velocity.{name}": float(ref_v0[i])
+                    for i, name in enumerate(model.task_rows)}, **stops}, {})
 
 
 def _stage_surface(model: Model, cfg: Config, outs) -> _Out:
     pe0 = outs["initial"].inner["pe0"]
     surf = cfg.environment.surface
     n = np.array(surf.normal)
-    offset = surf.offset + (float(n @ pe0) if surf.origin == "initial" else 0.0)
+    offset = surface_offset(cfg, pe0)
     if surf.enabled:
         _check_initial_penetration(surf, n, pe0, offset)
     # a disabled surface exerts nothing: neither its spring nor its damper
@@ -414,7 +490,8 @@ STAGES = (
     _Stage("params", ("plant", "controller.model"), (), _stage_params),
     _Stage("initial", ("plant", "sim.q0", "sim.qd0", "sim.start", "sim.plant"), ("params",),
            _stage_initial),
-    _Stage("reference", ("task.reference",), ("initial",), _stage_reference),
+    _Stage("reference", ("task.reference", "task.force", "environment.surface"), ("initial",),
+           _stage_reference),
     _Stage("surface", ("environment.surface",), ("initial",), _stage_surface),
     _Stage("controller", ("controller", "task.secondary"), (), _stage_controller),
     _Stage("impedance", ("controller.K_m", "controller.K_f"), (), _stage_impedance),
@@ -423,7 +500,9 @@ STAGES = (
            _stage_nominal),
     _Stage("limits", ("sim.limits", "sim.position_limits", "sim.velocity_limits"), (),
            _stage_limits),
-    _Stage("run", ("sim", "environment.road", "task.F_d", "name"), (), _stage_run),
+    # task.force and the surface's normal derive task.F_d (config.sections._with_force)
+    _Stage("run", ("sim", "environment.road", "task.F_d", "task.force",
+                   "environment.surface.normal", "name"), (), _stage_run),
 )
 
 
@@ -568,7 +647,8 @@ def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
     entry = _prepared(cfg)
     if not entry.settings_warned:  # once per Config object, as the dt check
         entry.settings_warned = True
-        for msg in cfg.controller.inactive_settings():
+        mismatch = force_mismatch(get_model(cfg.model), cfg, entry.run.meta)
+        for msg in cfg.controller.inactive_settings() + ([mismatch] if mismatch else []):
             warnings.warn(msg, SettingWarning, stacklevel=2)
     run = entry.run
     model = get_model(cfg.model)

@@ -90,8 +90,9 @@ def test_sweep_of_the_desired_force_equals_analyze():
     """A swept ``task.F_d`` is the F_d each point's force metrics are measured against (the
     analysis reads it from the point's config, not the base's)."""
     cfg = smic.scenario("model1-wall").replace({"sim.t_final": 5.0})
-    _, (lo, hi) = _compare_sweep_with_analyze(cfg, [{"task.F_d": [1.5, 0.0, 0.0]},
-                                                    {"task.F_d": [3.0, 0.0, 0.0]}])
+    with pytest.warns(smic.SettingWarning, match="the force will settle near"):
+        _, (lo, hi) = _compare_sweep_with_analyze(cfg, [{"task.F_d": [1.5, 0.0, 0.0]},
+                                                        {"task.F_d": [3.0, 0.0, 0.0]}])
     # the reference stops 2.25 N deep either way: the force errors differ by ~ the F_d change
     assert hi["F_error"] - lo["F_error"] == pytest.approx(-1.5, abs=0.5)
 

@@ -48,7 +48,8 @@ class MetricParams:
     tol: float = sig.TOL
 
     #: the config paths :meth:`of` reads (a sweep computes them once unless a point changes one)
-    READS = ("task.F_d", "analysis", "sim.dt", "sim.record_every")
+    READS = ("task.F_d", "task.force", "environment.surface.normal", "analysis", "sim.dt",
+             "sim.record_every")  # task.force and the normal derive task.F_d
 
     @staticmethod
     def of(cfg, model) -> "MetricParams":

@@ -28,7 +28,7 @@ from ..exceptions import ConfigError
 from ..models import get_model
 from .paths import SECTIONS, _set_path, touches
 from .sections import (CROSS_CHECKED, INDEPENDENT_FIELDS, Config, build_section,
-                       cross_checks)
+                       cross_checks, set_paths)
 from .values import check, recording
 
 _MEMO_SIZE = 4096
@@ -93,8 +93,7 @@ class PointBuilder:
         if self.base.controller.gains == "auto":  # replace() also marks the gains given
             return self.base.replace(point)
         d = pickle.loads(self._blob)
-        for path, value in point.items():
-            _set_path(d, path, value)
+        set_paths(d, point)
         return Config.from_dict(d)
 
     def build(self, point: Mapping) -> Config:
@@ -116,6 +115,10 @@ class PointBuilder:
     def _make_plan(self, path: str):
         parts = str(path).split(".")
         if parts[0] not in SECTIONS or self.base.controller.gains == "auto":
+            return ("full",)
+        # task.force derives task.F_d from the surface (Config.from_dict): the full path
+        if parts[:2] == ["task", "force"] or (self.base.task.force is not None
+                                              and parts[0] in ("task", "environment")):
             return ("full",)
         if parts[0] == "plant" and len(parts) == 2:
             return ("plant", parts[1])

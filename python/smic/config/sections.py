@@ -116,18 +116,26 @@ class TaskConfig:
     reference : list of tables (m,)
         One :class:`ReferenceRow` per task row, in the model's task-row order.
     F_d : vector (m,)
-        Desired contact force in task coordinates [N] (a number: every row).
+        Desired contact force in task coordinates [N]; with ``force`` given, derived from it.
+        A nonzero number is refused on a task of several rows (it would be copied to every
+        row): give the vector, or ``force``.
     secondary : list of str
         Task rows resolved in the null space of the others (at least one stays primary).
+    force : float or None
+        The contact force to press with [N], along the active surface's normal (positive
+        pressing): sets ``F_d = force * force_map @ n`` **and** the stop of the force row's
+        reference at the contact set point, ``n . p = offset + force / K_w``, so the force
+        settles at ``force``. None (default): ``F_d`` and the reference stops as given.
     """
 
     reference: tuple
     F_d: tuple
     secondary: tuple = ()
+    force: float | None = None
 
     @staticmethod
     def from_dict(path, d, m, rows=()) -> "TaskConfig":
-        _check_keys(path, d, ["reference", "F_d", "secondary"])
+        _check_keys(path, d, ["reference", "F_d", "secondary", "force"])
         secondary = d.get("secondary", ())
         if (not isinstance(secondary, (list, tuple))
                 or not all(isinstance(s, str) for s in secondary)):
@@ -138,6 +146,7 @@ class TaskConfig:
         if len(set(secondary)) == len(rows):
             raise ConfigError(f"{path}.secondary = {list(secondary)}: at least one task row must "
                               "stay primary")
+        rows_named = tuple(rows)
         rows = d.get("reference", [{}] * m)
         if isinstance(rows, Mapping):  # {"0": {...}} from dotted overrides
             if not all(str(k).isdigit() for k in rows):
@@ -150,11 +159,22 @@ class TaskConfig:
         if len(rows) != m:
             raise ConfigError(f"{path}.reference: expected {m} rows (one per task row), "
                               f"got {len(rows)}")
+        F_d = d.get("F_d", 0.0)
+        if (m > 1 and isinstance(F_d, (int, float, np.integer, np.floating))
+                and not isinstance(F_d, bool) and F_d != 0):
+            raise ConfigError(
+                f"{path}.F_d = {F_d!r}: a number would be copied to every one of the {m} task "
+                f"rows ({', '.join(rows_named)}); give the vector (one force per row), or "
+                f"{path}.force = {F_d!r} for that force along the contact surface's normal "
+                "(it also places the reference's stop at the contact set point)")
+        force = d.get("force")
         return TaskConfig(
             reference=tuple(ReferenceRow.from_dict(f"{path}.reference.{i}", r)
                             for i, r in enumerate(rows)),
-            F_d=_vector(f"{path}.F_d", d.get("F_d", 0.0), m),
+            F_d=_vector(f"{path}.F_d", F_d, m),
             secondary=tuple(secondary),
+            force=None if force is None else _number(f"{path}.force", force, 0.0, strict=True,
+                                                     unit="N"),
         )
 
 
@@ -677,7 +697,7 @@ class Config:
             figures=_figure_set(d.get("figures", "")),
         )
         cross_checks(model, cfg)
-        return cfg
+        return _with_force(model, cfg)
 
     def to_dict(self) -> dict:
         """Plain nested dict (lists, floats, strings, bools); ``from_dict`` inverts it."""
@@ -718,8 +738,7 @@ class Config:
         if not items:
             return self
         d = self.to_dict()
-        for path, value in items.items():
-            _set_path(d, path, value)
+        set_paths(d, items)
         ctl = d.get("controller", {})
         if ctl.get("gains") == "auto":  # an overridden gain is given: it wins over the design
             set_here = {str(p).split(".")[1] for p in items
@@ -730,6 +749,40 @@ class Config:
     def get(self, path: str):
         """Value at a dotted path, e.g. ``cfg.get("controller.k_s")``."""
         return get_path(self.to_dict(), path)
+
+
+def set_paths(d: dict, items: Mapping) -> None:
+    """Set dotted paths in a config document (as :meth:`Config.replace` does): ``task.force``
+    derives ``task.F_d``, so setting one of them drops the other."""
+    for path, value in items.items():
+        _set_path(d, path, value)
+    if any(str(p) == "task.force" for p in items):
+        d.get("task", {}).pop("F_d", None)
+    elif any(str(p).startswith("task.F_d") for p in items):
+        d.get("task", {}).pop("force", None)
+
+
+def _with_force(model, cfg: Config) -> Config:
+    """``cfg`` with ``task.F_d`` derived from ``task.force`` (N along the surface normal):
+    ``F_d = force * force_map @ n``.  A document that gives both must agree."""
+    force = cfg.task.force
+    if force is None:
+        return cfg
+    surf = cfg.environment.surface
+    if not surf.enabled or surf.stiffness <= 0:
+        raise ConfigError(f"task.force = {force!r} N: no stiff contact surface is enabled to "
+                          "press on (environment.surface.name or normal, stiffness > 0)")
+    F_d = tuple(float(v) for v in force * (np.array(model.force_map) @ np.array(surf.normal)))
+    if not any(F_d):
+        raise ConfigError(f"task.force = {force!r} N: no task row takes a force along the "
+                          f"surface normal {list(surf.normal)} (the model's force map); give "
+                          "task.F_d")
+    given = cfg.task.F_d
+    if any(given) and not np.allclose(given, F_d, rtol=1e-12, atol=0.0):
+        raise ConfigError(f"task.F_d = {list(given)} disagrees with task.force = {force!r} N, "
+                          f"which gives F_d = {list(F_d)} on the surface normal "
+                          f"{list(surf.normal)}: give one of them")
+    return dataclasses.replace(cfg, task=dataclasses.replace(cfg.task, F_d=F_d))
 
 
 def get_path(d: Mapping, path: str):
@@ -800,7 +853,6 @@ INDEPENDENT_FIELDS = (
     *(f"controller.{k}" for k in ("law", "contact_force_compensation", "slow_configuration",
                                   "M_m", "B_m", "K_m", "K_f", "F1", "F2", "A", "k_s", "beta",
                                   "phi", "k_m", "K_N")),
-    "task.F_d",
     *(f"environment.surface.{k}" for k in ("offset", "origin", "stiffness", "damping",
                                            "initial_penetration")),
     *(f"environment.road.{k}" for k in ("kind", "amplitude", "t0", "frequency")),

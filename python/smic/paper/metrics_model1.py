@@ -149,13 +149,16 @@ class _ChannelCache:
 def _from_run(r: Any) -> dict[str, Any]:
     """The model-1 constants of a simulated run, from its config and metadata (a result that
     gives them in ``r.meta`` wins): ``k``, ``y_st`` (the initial, static-equilibrium y),
-    ``base_velocity`` (of task row x_b) and ``x_target`` (the stop of task row x_e)."""
+    ``base_velocity`` (of task row x_b) and ``x_target`` (the stop of task row x_e, as the
+    run's reference took it: ``reference_stop.x_e`` of the meta)."""
     out: dict[str, Any] = {}
     meta = dict(getattr(r, "meta", {}) or {})
     cfg = getattr(r, "config", None)
     if cfg is not None and "k" in cfg.plant:
         out["k"] = float(cfg.plant["k"])
-    if cfg is not None and cfg.task.reference and cfg.task.reference[0].stop_at is not None:
+    if "reference_stop.x_e" in meta:  # the stop the run's reference took (task.force too)
+        out["x_target"] = float(meta["reference_stop.x_e"])
+    elif cfg is not None and cfg.task.reference and cfg.task.reference[0].stop_at is not None:
         out["x_target"] = float(cfg.task.reference[0].stop_at)
     if "reference_velocity.x_b" in meta:
         out["base_velocity"] = float(meta["reference_velocity.x_b"])
