@@ -27,6 +27,7 @@ import casadi as ca
 
 from . import __version__
 from .channels import roles
+from .cstrings import c_comment, c_identifier, c_string_literal
 from .function_set import FunctionSet, build
 from .lanes import WIDTHS, lane_c, lane_name, lane_symbol
 from .registry import MODELS, get
@@ -230,21 +231,6 @@ def abi_version() -> int:
     raise RuntimeError(f"{ABI_DIR / ABI_HEADER}: no SMIC_MODEL_ABI_VERSION")
 
 
-def _c_string(text: str, width: int = 100) -> str:
-    """``text`` (UTF-8) as a C string literal split over lines: printable ASCII as is, every
-    other byte as a 3-digit octal escape (no ambiguity with following digits, no trigraphs)."""
-    out, line = [], []
-    for b in text.encode("utf-8"):
-        c = chr(b)
-        line.append(c if (32 <= b < 127 and c not in '"\\?') else f"\\{b:03o}")
-        if b == 10 or len(line) >= width:
-            out.append('"' + "".join(line) + '"')
-            line = []
-    if line:
-        out.append('"' + "".join(line) + '"')
-    return "\n".join(out) if out else '""'
-
-
 def entry_offsets(manifest: dict) -> dict:
     """The offsets of the model entry the core reads (ABI v2), found by role in the manifest's
     ``roles`` section and the ``pc`` layout (no channel name is spelled here); -1 where the model
@@ -304,8 +290,9 @@ def entry_c(name: str, manifest: dict, banner: str, stems, isa_rows=()) -> str:
         lines.append(f"static const int {sym}_in_sizes[] = {{{ins}}};")
         lines.append(f"static const int {sym}_out_rows[] = {{{orows}}};")
         lines.append(f"static const int {sym}_out_cols[] = {{{ocols}}};")
-        rows.append(f'  {{"{f["name"]}", &{sym}, &{sym}_work, {len(f["inputs"])}, '
-                    f'{len(f["outputs"])}, {sym}_in_sizes, {sym}_out_rows, {sym}_out_cols}},')
+        rows.append(f'  {{{c_string_literal(f["name"])}, &{sym}, &{sym}_work, '
+                    f'{len(f["inputs"])}, {len(f["outputs"])}, {sym}_in_sizes, {sym}_out_rows, '
+                    f'{sym}_out_cols}},')
     # the lane forms: same inputs and outputs, each W times as long (lane-interleaved)
     by_name = {f["name"]: f for f in manifest["functions"]}
     for width in manifest["lanes"]["widths"]:
@@ -318,26 +305,28 @@ def entry_c(name: str, manifest: dict, banner: str, stems, isa_rows=()) -> str:
             lines.append(f"static const int {sym}_in_sizes[] = {{{ins}}};")
             lines.append(f"static const int {sym}_out_rows[] = {{{orows}}};")
             lines.append(f"static const int {sym}_out_cols[] = {{{ocols}}};")
-            rows.append(f'  {{"{lane_name(fname, width)}", &{sym}, &{sym}_work, '
-                        f'{len(f["inputs"])}, {len(f["outputs"])}, {sym}_in_sizes, '
+            rows.append(f'  {{{c_string_literal(lane_name(fname, width))}, &{sym}, '
+                        f'&{sym}_work, {len(f["inputs"])}, {len(f["outputs"])}, {sym}_in_sizes, '
                         f'{sym}_out_rows, {sym}_out_cols}},')
     # the instruction-set tiers: the same inputs and outputs as the function
     for fname, tier, sym in isa_rows:
         f, base = by_name[fname], by_name[fname]["symbol"]
         work = f"{base}_work" if sym == base else isa_symbol(f"{base}_work", tier)
-        rows.append(f'  {{"{fname}@{tier}", &{sym}, &{work}, {len(f["inputs"])}, '
-                    f'{len(f["outputs"])}, {base}_in_sizes, {base}_out_rows, {base}_out_cols}},')
+        rows.append(f'  {{{c_string_literal(f"{fname}@{tier}")}, &{sym}, &{work}, '
+                    f'{len(f["inputs"])}, {len(f["outputs"])}, {base}_in_sizes, '
+                    f'{base}_out_rows, {base}_out_cols}},')
     dm = manifest["dims"]
     offsets = ",\n".join(f"  .{k} = {v}" for k, v in entry_offsets(manifest).items())
     lines += [f"static const smic_function_entry smic_{name}_functions[] = {{", *rows, "};", "",
               f"static const char smic_{name}_manifest[] =",
-              _c_string(json.dumps(manifest, indent=1)) + ";", "",
+              c_string_literal(json.dumps(manifest, indent=1)) + ";", "",
               f"static const smic_model_entry smic_{name}_entry = {{",
               "  .abi_version = SMIC_MODEL_ABI_VERSION,",
               "  .struct_size = sizeof(smic_model_entry),",
               "  .function_entry_size = sizeof(smic_function_entry),",
-              f'  .generator_version = "{manifest["versions"]["smic_codegen"]}",',
-              f'  .name = "{name}",',
+              "  .generator_version = "
+              f'{c_string_literal(manifest["versions"]["smic_codegen"])},',
+              f'  .name = {c_string_literal(name)},',
               f"  .functions = smic_{name}_functions,",
               f"  .n_functions = sizeof(smic_{name}_functions) / sizeof(smic_{name}_functions[0]),",
               f"  .manifest = smic_{name}_manifest,",
@@ -399,7 +388,8 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
     one hash whether or not they were built.
     """
     out = Path(out)
-    name = desc.name
+    # the name reaches C identifiers, file names and the build: an identifier, nothing else
+    name = c_identifier(desc.name, "model name")
     groups = check_groups(groups)
     fs = build(desc)
     unknown = {g.group for g in fs.functions} - {None, *VARIANT_GROUPS}
@@ -455,9 +445,10 @@ def generate_model(desc, out: str | Path, lanes=(), clones: bool = True,
         texts[lanes_stem(name)] = lane_c([renamed[n] for n in manifest["lanes"]["functions"]],
                                          widths=lanes, clones=clones)
     def banner(what: str) -> str:
-        return (f"/* smic generated code for model '{name}' (codegen {__version__}, "
-                f"CasADi {ca.__version__}, {what}). "
-                "Do not edit: regenerate with `python -m smic_codegen --out DIR`. */\n")
+        return ("/* " + c_comment(f"smic generated code for model '{name}' (codegen "
+                                  f"{__version__}, CasADi {ca.__version__}, {what}). Do not "
+                                  "edit: regenerate with `python -m smic_codegen --out DIR`.")
+                + " */\n")
 
     # a unit's banner does not name the library's hash: its text (and object file) stays the
     # same whatever else the library holds, so a superset build reuses its object

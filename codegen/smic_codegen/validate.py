@@ -27,8 +27,9 @@ __all__ = ["validate_spec", "RESERVED"]
 
 #: names no parameter or joint may take (frame name, end-effector prefix, functions)
 RESERVED = ("world", "ee") + FUNCTIONS
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_MODEL_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+#: an identifier, checked with fullmatch (the "$" of re.match accepts a trailing newline)
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_MODEL_NAME = re.compile(r"[a-z][a-z0-9_]*")
 _MAX_MODEL_NAME = 40
 #: tolerance of the orthonormality check of a numeric rotation matrix
 _ROT_TOL = 1e-9
@@ -88,7 +89,7 @@ class _Validator:
 
     @staticmethod
     def _ident(path, v, what="a name"):
-        if not isinstance(v, str) or not _IDENT.match(v) or keyword.iskeyword(v):
+        if not isinstance(v, str) or not _IDENT.fullmatch(v) or keyword.iskeyword(v):
             fail(path, v, f"expected {what}: an identifier [A-Za-z_][A-Za-z0-9_]* that is not a "
                            "Python keyword")
         if v in RESERVED:
@@ -169,7 +170,7 @@ class _Validator:
 
     def _top(self):
         s = self.s
-        if not isinstance(s.name, str) or not _MODEL_NAME.match(s.name) \
+        if not isinstance(s.name, str) or not _MODEL_NAME.fullmatch(s.name) \
                 or len(s.name) > _MAX_MODEL_NAME:
             fail("name", s.name, f"expected [a-z][a-z0-9_]* with at most {_MAX_MODEL_NAME} "
                                   "characters (the C symbol prefix smic_<name>_)")
@@ -355,7 +356,7 @@ class _Validator:
             self._vector(f"{path}.origin", a.origin, 3)
             self._numbers(f"{path}.rpy", a.rpy, 3)
             self._type(f"{path}.prefix", a.prefix, str, "a string")
-            if a.prefix and not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", a.prefix):
+            if a.prefix and not _IDENT.fullmatch(a.prefix):
                 fail(f"{path}.prefix", a.prefix, "expected identifier characters")
             if not isinstance(a.lock, Table):
                 fail(f"{path}.lock", a.lock, "expected a list of URDF joint names (locked at 0) "
