@@ -105,22 +105,27 @@ def export_controller(config: Config, out, *, name: str | None = None,
     Raises
     ------
     ConfigError
-        ``sim.control_period`` is 0, or a harness is asked for another integrator.
+        ``sim.control_period`` is 0, a harness is asked for another integrator, ``name`` is not
+        a C identifier, or a doc or unit of the model is longer than C99's string literals.
     """
     cfg = _check_config(config)
     model = get_model(cfg.model)
     run = prepare(cfg)
     lib = name if name is not None else model.name
-    from smic_codegen.export import c_identifier, write_export
+    from smic_codegen.cstrings import CTextError, c_identifier
+    from smic_codegen.export import write_export
     from smic_codegen.spec_model import SpecDescription
 
-    if c_identifier(lib) != lib:
-        raise ConfigError(f"export name = {lib!r}: must be a C identifier ([A-Za-z_][A-Za-z0-9_]*)"
-                          f", e.g. {c_identifier(lib)!r}")
+    try:  # the name reaches C symbols, file names and the Makefile: an identifier, nothing else
+        c_identifier(lib, "export name")
+    except CTextError as e:
+        raise ConfigError(str(e)) from None
     values = {
         "pm": run.pm, "pc": run.pc,
         # the core's period: hold_every dt (the same IEEE product as cpp/src/step.cpp)
         "period": run.hold_every * run.dt,
+        # step's default bound on |x_i|: the run's (smic stops a run there, the export refuses)
+        "state_bound": cfg.sim.state_bound,
         "ref_x0": run.ref_x0, "ref_v0": run.ref_v0, "F_d": run.F_d,
         "blends": [list(b) for b in np.asarray(run.blends).reshape(-1, 5)],
         "road_kind": int(run.road_kind), "road_amp": run.road_amp, "road_t0": run.road_t0,
@@ -138,9 +143,12 @@ def export_controller(config: Config, out, *, name: str | None = None,
                      "nsteps": run.nsteps, "hold_every": run.hold_every,
                      "record_every": run.record_every,
                      "rigid": run.plant == _core.PlantVariant.RIGID, "nominal": run.nominal}
-    files = write_export(SpecDescription(model.spec), model.manifest, out, name=lib,
-                         values=values, cflags=C_FLAGS, harness=plant_run,
-                         source=f"config {cfg.name!r} (model {model.name})")
+    try:
+        files = write_export(SpecDescription(model.spec), model.manifest, out, name=lib,
+                             values=values, cflags=C_FLAGS, harness=plant_run,
+                             source=f"config {cfg.name!r} (model {model.name})")
+    except CTextError as e:  # a doc or unit longer than a C99 string literal may be
+        raise ConfigError(f"model {model.name}: {e}") from None
     return ExportedController(Path(out), lib, tuple(files), harness)
 
 
