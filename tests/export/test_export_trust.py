@@ -26,6 +26,7 @@ import pytest
 
 import smic
 import smic_codegen.export as cg_export
+from smic.compile import C_FLAGS
 from smic.export import read_harness
 
 STRICT = "-std=c99 -pedantic -Wall -Wextra -Werror"
@@ -98,6 +99,10 @@ def test_injected_banner_stays_a_comment(export, tmp_path):
 
 def test_strict_build_and_plain_cflags_keep_the_bits(export, tmp_path):
     cfg, exp, r = export
+    # the Makefile's comment names the flags it uses
+    makefile = (exp.directory / "Makefile").read_text()
+    assert f"generated C by default ({' '.join(C_FLAGS)}, never" in makefile
+    assert f"CFLAGS ?= {' '.join(C_FLAGS)}\n" in makefile
     for i, cflags in enumerate([f"-O3 -fno-math-errno {STRICT}", "-O3",
                                 "-O3 -march=native"]):
         folder = _copy(exp, tmp_path / f"b{i}")
