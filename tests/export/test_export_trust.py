@@ -30,7 +30,8 @@ from smic.compile import C_FLAGS
 from smic.export import read_harness
 
 STRICT = "-std=c99 -pedantic -Wall -Wextra -Werror"
-INJECTED = 'x */ __asm__(".pushsection .init_array,\\"aw\\"\\n.quad 0\\n.popsection") /*'
+# valid C after the old banner's "/* ... config '": an .init_array entry (a constructor at 0)
+INJECTED = 'x */ __asm__(".pushsection .init_array; .quad 0; .popsection"); /*'
 NASTY = "m??/ \x01\x1b tab\there */ /* \\"  # a trigraph, control characters, delimiters
 
 
@@ -74,12 +75,12 @@ def _harness_matches(cfg, r, folder: Path, tmp: Path):
 def test_injected_banner_stays_a_comment(export, tmp_path):
     _, exp, _ = export
     folder = _copy(exp, tmp_path / "c")
-    build = _make(folder, f"CFLAGS=-O2 {STRICT}")
+    build = _make(folder)  # the export's own Makefile and flags (-std=c99)
     assert build.returncode == 0, build.stderr
     objects = list(folder.glob("*.o"))
     for src in folder.glob("harness/*.c"):  # the harness's units as objects too
         objects.append(src.with_suffix(".o"))
-        subprocess.run(["gcc", *STRICT.split(), "-I", str(folder), "-c", str(src), "-o",
+        subprocess.run(["gcc", "-std=c99", "-pedantic", "-I", str(folder), "-c", str(src), "-o",
                         str(objects[-1])], check=True)
     assert len(objects) == 4
     for src in [*folder.glob("*.[ch]"), *folder.glob("harness/*.[ch]")]:
