@@ -120,6 +120,17 @@ def test_fuzz_comments_and_literals_compile_and_round_trip(tmp_path_factory, tex
     _compile_and_run(texts, tmp_path_factory.mktemp("fuzz"))
 
 
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+@settings(max_examples=N or 20, **SETTINGS)
+@given(st.lists(st.text(max_size=60), min_size=1, max_size=40))
+def test_fuzz_makefile_comments_stay_comments(tmp_path_factory, texts):
+    # each text one "# ..." line (as the export's banner): no rule, command or continuation
+    mk = tmp_path_factory.mktemp("make") / "Makefile"
+    mk.write_text("".join(f"# {hash_comment(t)}\n" for t in texts) + "all:\n\t@echo ok\n")
+    run = subprocess.run(["make", "-s", "-f", str(mk)], capture_output=True, text=True)
+    assert (run.returncode, run.stdout, run.stderr) == (0, "ok\n", "")
+
+
 @settings(max_examples=N or 300, **SETTINGS)
 @given(st.one_of(st.text(max_size=20), st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,8}\n?",
                                                      fullmatch=True)))

@@ -139,6 +139,21 @@ def test_docs_and_units_are_literals_that_read_back(monkeypatch, tmp_path):
     assert {t.unit for t in pc} == {NASTY.encode()}
 
 
+def test_a_doc_longer_than_c99_allows_is_refused(monkeypatch, tmp_path):
+    original = cg_export.write_export
+
+    def long_doc(d, manifest, out, **kw):
+        manifest = copy.deepcopy(manifest)
+        manifest["layouts"]["pc"]["entries"][0]["doc"] = "x" * 5000
+        return original(d, manifest, out, **kw)
+
+    monkeypatch.setattr(cg_export, "write_export", long_doc)
+    first = smic.get_model("model1").layouts["pc"]["entries"][0]["name"]
+    with pytest.raises(smic.ConfigError, match=rf"model model1: pc\.{first}\.doc = 'xxx.*: "
+                                               r"5000 bytes in UTF-8; .* at most 4095"):
+        smic.export_controller(_config(), tmp_path / "c")
+
+
 NULL_CHECK = r"""
 #include <math.h>
 #include <stdio.h>
