@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import re
 import sys
 import textwrap
 from pathlib import Path
@@ -183,6 +184,19 @@ def test_cache_hit_miss_and_list(cache, tiny_file):
     entries = smic.cache_entries()
     assert [e.name for e in entries] == ["tiny"] * 3 and all(e.ok for e in entries)
     assert smic.clear_cache("tiny") == 3 and smic.cache_entries() == []
+
+
+def test_every_compile_is_announced_on_stderr_and_a_hit_is_silent(cache, tiny_file, capfd):
+    smic.compile_model(tiny_file)
+    err = capfd.readouterr().err.splitlines()
+    assert err[0].startswith("smic: compiling tiny (nominal), first use of this build: a few "
+                             "seconds")
+    assert err[-1].startswith("smic: compiled tiny (nominal) in ")
+    smic.compile_model(tiny_file)  # a hit: no wait, no line
+    assert capfd.readouterr().err == ""
+    smic.compile_model(tiny_file, force=True)  # the estimate is the last build's time
+    assert re.match(r"smic: compiling tiny \(nominal\), first use of this build: ~\d+ s like "
+                    r"its last build", capfd.readouterr().err)
 
 
 def test_cache_key_covers_compiler_and_codegen(cache, tiny_file, monkeypatch):

@@ -865,6 +865,34 @@ def _loaded_superset(root: Path, spec, lanes: bool, groups):
     return m, held, held_lanes
 
 
+def _last_build_seconds(root: Path, name: str) -> float | None:
+    """The wall time of the newest build of model ``name`` in ``builds.log`` [s], if any."""
+    try:
+        lines = (root / "builds.log").read_text().splitlines()
+    except OSError:
+        return None
+    for line in reversed(lines):
+        parts = line.split()
+        if len(parts) >= 4 and parts[1] == name and parts[3].endswith("s"):
+            try:
+                return float(parts[3][:-1])
+            except ValueError:
+                return None
+    return None
+
+
+def _announce_build(spec, record: dict, root: Path) -> str:
+    """One line on stderr before a compile (a wait of seconds is never silent); returns the
+    build's description for the line that reports it done."""
+    what = f"{spec.name} ({', '.join(record['variants'])}{' + lanes' if 'lanes' in record else ''})"
+    last = _last_build_seconds(root, spec.name)
+    took = f"~{last:.0f} s like its last build" if last is not None else \
+        "a few seconds to a minute, by the model's size"
+    print(f"smic: compiling {what}, first use of this build: {took} ...", file=sys.stderr,
+          flush=True)
+    return what
+
+
 def _build_entry(spec, key: str, record: dict, root: Path, entry: Path, jobs) -> Path:
     """Build ``entry`` (the caller holds its lock); return its verified library."""
     tmp = entry.with_name(f"{entry.name}.tmp-{os.getpid()}-{secrets.token_hex(3)}")
@@ -878,6 +906,7 @@ def _build_entry(spec, key: str, record: dict, root: Path, entry: Path, jobs) ->
         raise CompileError(f"model {spec.name}: cannot write the cache entry {entry} "
                            f"({exc.strerror}): is the cache read-only? Set SMIC_CACHE_DIR (or "
                            "cache=) to a writable folder") from None
+    what = _announce_build(spec, record, root)
     try:
         b = _build(spec, key, record, tmp, jobs or min(4, os.cpu_count() or 1),
                    _reusable_objects(root, spec.name))
@@ -900,6 +929,8 @@ def _build_entry(spec, key: str, record: dict, root: Path, entry: Path, jobs) ->
         raise
     log.info("smic: compiled %s (variant groups %s) in %.2f s into %s", spec.name,
              ", ".join(b["variants"]), b["seconds"]["total"], entry)
+    print(f"smic: compiled {what} in {b['seconds']['total']:.1f} s (cached: {entry})",
+          file=sys.stderr, flush=True)
     with open(root / "builds.log", "a") as fh:  # one line per build (audit, tests)
         fh.write(f"{b['created']} {spec.name} {key} {b['seconds']['total']:.3f}s "
                  f"pid={os.getpid()}\n")
