@@ -23,6 +23,8 @@ from .sweep import sweep  # noqa: E402  (needs pandas only when called)
 from .design import DesignWarning, design  # smic.design(cfg) -> (cfg, report), as documented
 from .analysis import analyze
 from .export import export_controller
+from ._fileio import verify_output
+from .exceptions import OutputError
 
 def __getattr__(name):
     # the description classes live with the code generator (no CasADi needed to import them)
@@ -39,4 +41,5 @@ __all__ = [
     "StabilityWarning", "DesignWarning", "design",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",
     "simulate", "sweep", "to_toml", "export_controller", "__version__",
+    "OutputError", "verify_output",
 ]

@@ -20,3 +20,13 @@ class SimulationError(SmicError, RuntimeError):
 class LimitWarning(UserWarning):
     """A run left a position or velocity limit (``sim.limits = "warn"``): one per run, naming
     the coordinate, the worst value, the limit and when."""
+
+
+class OutputError(SmicError, RuntimeError):
+    """An output folder is inconsistent with its ``summary.json`` (a file missing, cut short or
+    changed; or no ``summary.json``: the folder was not finished).  ``.problems`` lists one line
+    per file (:func:`smic.verify_output`)."""
+
+    def __init__(self, message, problems=()):
+        super().__init__(message)
+        self.problems = list(problems)

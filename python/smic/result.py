@@ -92,7 +92,8 @@ class SimResult:
     success : bool
     status : str
         ``"ok"``, ``"non-finite state"``, ``"state bound exceeded"``, ``"generated function
-        error"``, ``"ill-conditioned task Jacobian"`` (``sim.min_dls_ratio``).
+        error"``, ``"ill-conditioned task Jacobian"`` (``sim.min_dls_ratio``), ``"cancelled"``
+        (Ctrl-C, ``smic.simulate(..., on_interrupt="return")``).
     message : str
         Human-readable outcome; on failure it says at which step, time and state component.
     fail : dict or None
@@ -128,6 +129,11 @@ class SimResult:
         fail = None
         if ok:
             msg = f"ok: {out['nstep']} steps of {cfg.sim.dt:g} s"
+        elif out["status"] == _core.Status.CANCELLED:  # Ctrl-C (smic.simulate on_interrupt)
+            last = out["time"][-1] if len(out["time"]) else 0.0
+            msg = (f"cancelled (interrupted) after {out['nstep']} steps of {cfg.sim.dt:g} s "
+                   f"(t = {out['fail_time']:.6g} of {cfg.sim.t_final:g} s); the trajectory up "
+                   f"to t = {last:.6g} s is kept.")
         else:
             idx = out["fail_index"]
             comp = names[idx] if 0 <= idx < len(names) else "?"
@@ -223,7 +229,11 @@ class SimResult:
         return df.set_index("time")
 
     def to_csv(self, path) -> None:
-        """Write time and all channels as CSV (header: names with units)."""
+        """Write time and all channels as CSV (header: names with units), atomically."""
+        from ._fileio import atomic_write
+
         header = ",".join(["time [s]"] + [f"{c} [{u}]" for c, u in zip(self.channels, self.units)])
-        np.savetxt(path, np.column_stack([self.time, self.data]), delimiter=",", header=header,
-                   comments="", fmt="%.10g")
+        # atomically: a kill while writing leaves the old file or none, never a part
+        atomic_write(path, lambda fh: np.savetxt(fh, np.column_stack([self.time, self.data]),
+                                                 delimiter=",", header=header, comments="",
+                                                 fmt="%.10g"))

@@ -4,6 +4,8 @@ Runs model 1 case 1 and case 2 and model 2, writes their figures (the analogues 
 Figs. 3–22), runs the studies of :mod:`smic.paper.studies`, writes their figures, and writes a report
 (``report.md`` and ``report.json``) with one row per claim: the claim, the measured value, the
 tolerance, HARD/SOFT and pass/fail, plus the list (docs/method.md §5) of what the paper leaves irreproducible.
+Every file is written atomically; ``summary.json``, written last, vouches for them
+(:func:`smic.verify_output`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._fileio import atomic_path, atomic_write, begin_output, save_figure, write_summary
 from .._jsonutil import json_default as _json_default
 from ..analysis.criteria import verdict_kind, verdict_text
 
@@ -59,7 +62,7 @@ def _save(fig, out: Path, stem: str) -> list[Path]:
     paths = []
     for ext in ("png", "pdf"):
         p = out / f"{stem}.{ext}"
-        fig.savefig(p, dpi=150)
+        save_figure(fig, p, dpi=150)
         paths.append(p)
     return paths
 
@@ -191,6 +194,7 @@ def run(out, *, quick: bool = False, animate: bool = False, progress=None) -> di
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    begin_output(out)  # summary.json goes first and comes back last (smic.verify_output)
     t0 = time.perf_counter()
     sections, figures, runs_meta = [], [], {}
 
@@ -277,8 +281,12 @@ def run(out, *, quick: bool = False, animate: bool = False, progress=None) -> di
         "runs": runs_meta,
     }
     report["provenance"]["wall_time_s"] = time.perf_counter() - t0
-    (out / "report.json").write_text(json.dumps(report, indent=1, default=_json_default) + "\n")
-    (out / "report.md").write_text(_markdown(report, sections))
+    atomic_write(out / "report.json", json.dumps(report, indent=1, default=_json_default) + "\n")
+    atomic_write(out / "report.md", _markdown(report, sections))
+    hard = sum(1 for _s, c in sections for x in c if x.hard and not x.passed)
+    write_summary(out, {"command": "smic reproduce", "quick": quick, "hard_not_met": hard,
+                        "report": "report.json"},
+                  ["report.json", "report.md", *report["figures"]])
     return report
 
 
@@ -367,5 +375,6 @@ def animate_model1(r, path, fps=25):
         return arm, chassis, platform, spring, txt
 
     anim = FuncAnimation(fig, frame, frames=len(idx), blit=False)
-    anim.save(path, writer=PillowWriter(fps=fps))
+    with atomic_path(path) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
     return Path(path)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._fileio import atomic_path, save_figure
 from ..models import Model
 
 _FRAMES: dict = {}  # model content hash -> (joint names, parent index, CasADi function)
@@ -166,10 +167,11 @@ def animate(folder, out=None, *, exaggeration: float = 20.0, fps: int = 20, fram
 
     for i in png_frames:
         draw(int(i))
-        fig.savefig(folder / f"frame_{int(i)}.png", dpi=90)
+        save_figure(fig, folder / f"frame_{int(i)}.png", dpi=90)
     anim = animation.FuncAnimation(fig, draw, frames=len(shots), blit=False)
     writer = animation.PillowWriter(fps=fps) if out.suffix == ".gif" else animation.FFMpegWriter(
         fps=fps)
-    anim.save(out, writer=writer)
+    with atomic_path(out) as tmp:  # the writers want a file name; a kill leaves no half GIF
+        anim.save(tmp, writer=writer)
     plt.close(fig)
     return out

@@ -19,6 +19,8 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
+from .._fileio import save_figure
+
 __all__ = ["DPI", "FORMATS", "SIM", "DES", "CONTACT", "SURFACE", "BAND", "EQ", "series_style",
            "style", "new_figure", "check_formats", "save", "contact_time", "mark_contact", "time_axis",
            "legend_outside", "zoom_inset", "display_unit", "pretty_unit"]
@@ -113,7 +115,7 @@ def save(fig, path: str | pathlib.Path, dpi: int = DPI,
     out = []
     for fmt in formats:
         p = path.with_suffix(f".{fmt}")
-        fig.savefig(p, dpi=dpi, format=fmt)
+        save_figure(fig, p, dpi=dpi, format=fmt)
         out.append(p)
     return out
 

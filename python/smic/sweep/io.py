@@ -7,6 +7,7 @@ import json
 import os
 from typing import Mapping
 
+from .._fileio import atomic_write
 from .._jsonutil import json_default as _json_default
 from ..config import Config
 from ..exceptions import ConfigError
@@ -30,7 +31,8 @@ def to_parquet(df, path) -> None:
     table = pa.Table.from_pandas(df)
     meta = dict(table.schema.metadata or {})
     meta[b"smic"] = json.dumps(df.attrs, default=_json_default).encode()
-    pq.write_table(table.replace_schema_metadata(meta), str(path))
+    # atomically: a kill while writing leaves the old file or none, never a part
+    atomic_write(path, lambda fh: pq.write_table(table.replace_schema_metadata(meta), fh))
 
 
 def read_parquet(path):

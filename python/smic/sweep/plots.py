@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._fileio import save_figure
 from .api import sweep
 
 def _log_axis(v) -> bool:
@@ -108,7 +109,7 @@ def plot_sweep(df, out, metrics=None) -> list:
             fig.suptitle(name + (f" ({nf} failed runs not shown)" if nf else ""))
         fig.tight_layout()
         f = out / f"sweep_{name}.png"
-        fig.savefig(f, dpi=110)
+        save_figure(fig, f, dpi=110)
         plt.close(fig)
         files.append(f)
     return files
