@@ -4,8 +4,11 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
+#include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -72,8 +75,39 @@ py::list eval_function(const smic::Model& model, const std::string& fname, py::l
   return result;
 }
 
+// Ctrl-C during one run, as BatchJob.wait polls it: `run` asks every 64 steps; at most every
+// 20 ms this takes the GIL and runs Python's signal handlers (PyErr_CheckSignals).  An
+// exception they raise (KeyboardInterrupt) stops the run and is kept for the caller, who hands
+// it back with the trajectory so far.  Only on the main thread: Python runs signal handlers
+// nowhere else, and other threads need not contend for the GIL.
+class SignalPoll final : public smic::StopPoll {
+ public:
+  bool operator()() override {
+    const auto now = std::chrono::steady_clock::now();
+    if (now < next_) return false;
+    next_ = now + kEvery;
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() == 0) return false;
+    error_ = std::make_unique<py::error_already_set>();  // fetches (and clears) the exception
+    return true;
+  }
+  // the exception a signal handler raised, or nullptr (call with the GIL)
+  const py::error_already_set* error() const { return error_.get(); }
+
+ private:
+  static constexpr std::chrono::milliseconds kEvery{20};
+  std::chrono::steady_clock::time_point next_ = std::chrono::steady_clock::now() + kEvery;
+  std::unique_ptr<py::error_already_set> error_;
+};
+
+bool on_main_thread() {
+  py::module_ threading = py::module_::import("threading");
+  return threading.attr("current_thread")().is(threading.attr("main_thread")());
+}
+
 // Validate the options against the model (ValueError naming the field), run, and return the
-// recorded arrays.
+// recorded arrays.  A signal handler's exception (Ctrl-C) ends the run early with status
+// CANCELLED and is returned as "interrupt" (the key is there only then).
 py::dict simulate(const smic::Model& model, const smic::RunOptions& options) {
   smic::Data d = smic::make_run_data(model, options);
   const std::int64_t nsteps = options.nsteps;
@@ -84,12 +118,21 @@ py::dict simulate(const smic::Model& model, const smic::RunOptions& options) {
   double* tp = tout.mutable_data();
   double* op = out.mutable_data();
   std::int64_t written = 0;
+  std::optional<SignalPoll> poll;
+  if (on_main_thread()) poll.emplace();
   {
     py::gil_scoped_release no_gil;
     smic::reset(model, d, d.x0.data());  // the Data's copy: no Python object without the GIL
-    written = smic::simulate(model, d, nsteps, record_every, tp, op, rows);
+    written = smic::simulate(model, d, nsteps, record_every, tp, op, rows,
+                             poll ? &*poll : nullptr);
   }
   py::dict r;
+  if (poll && poll->error()) {  // stopped by a signal: a status of its own, nothing failed
+    d.status = smic::Status::kCancelled;
+    d.fail_step = d.nstep;
+    d.fail_time = d.t;
+    r["interrupt"] = poll->error()->value();
+  }
   r["time"] = tout[py::slice(0, written, 1)];
   r["data"] = out[py::slice(0, written, 1)];
   r["status"] = d.status;
@@ -212,6 +255,7 @@ PYBIND11_MODULE(_core, m) {
       "values bit for bit), else the general one (cl_rhs, cl_rhs_rigid, cl_rhs_nominal).");
   m.def("simulate", &simulate, py::arg("model"), py::arg("options"),
         "Run one closed-loop simulation of RunOptions `options` (GIL released); returns a dict "
-        "of arrays and the Status.");
+        "of arrays and the Status.  On the main thread Ctrl-C is polled every 20 ms: the run "
+        "stops with Status CANCELLED and the KeyboardInterrupt in 'interrupt'.");
   bind_batch(m);
 }

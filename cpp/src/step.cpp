@@ -301,7 +301,7 @@ void take_sample(const Model& model, Data& d, SampleSink& sink) {
 }
 
 std::int64_t run(const Model& model, Data& d, std::int64_t nsteps, int sample_every,
-                 SampleSink& sink, const std::atomic<bool>* cancel) {
+                 SampleSink& sink, const std::atomic<bool>* cancel, StopPoll* poll) {
   std::int64_t samples = 0;
   if (d.status != Status::kOk) return 0;  // e.g. kInitError from reset
   auto sample = [&]() -> bool {
@@ -315,7 +315,9 @@ std::int64_t run(const Model& model, Data& d, std::int64_t nsteps, int sample_ev
     return samples;
   }
   for (std::int64_t s = 1; s <= nsteps && d.status == Status::kOk; ++s) {
-    if (cancel && (s & 63) == 0 && cancel->load(std::memory_order_relaxed)) break;
+    if ((s & 63) == 0 &&
+        ((cancel && cancel->load(std::memory_order_relaxed)) || (poll && (*poll)())))
+      break;
     if (step(model, d) != Status::kOk) break;
     if (s % sample_every == 0 && !sample()) {
       d.status = Status::kEvalError;
@@ -350,9 +352,9 @@ class Recorder final : public SampleSink {
 }  // namespace
 
 std::int64_t simulate(const Model& model, Data& d, std::int64_t nsteps, int record_every,
-                      double* tout, double* out, std::int64_t capacity) {
+                      double* tout, double* out, std::int64_t capacity, StopPoll* poll) {
   Recorder rec(model, tout, out, capacity);
-  run(model, d, nsteps, record_every, rec);
+  run(model, d, nsteps, record_every, rec, nullptr, poll);
   return rec.rows();
 }
 

@@ -536,7 +536,7 @@ def _prepared(cfg: Config) -> _Prepared:
 
 
 def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
-             on_error: str = "raise", u_fixed=None) -> SimResult:
+             on_error: str = "raise", u_fixed=None, on_interrupt: str = "raise") -> SimResult:
     """Run one closed-loop simulation.
 
     Parameters
@@ -551,15 +551,29 @@ def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
     u_fixed : array (nslow,), optional
         Open loop: apply this constant generalized force instead of the controller (the
         controller states are still integrated).  For passive and static tests.
+    on_interrupt : {"raise", "return"}
+        On Ctrl-C (polled every 20 ms, on the main thread) the run stops; then re-raise the
+        ``KeyboardInterrupt`` (default) with the trajectory so far in its ``.result``, or
+        return that result with ``status = "cancelled"`` (``success = False``), as
+        :func:`smic.sweep` does.
 
     Returns
     -------
     SimResult
         Time ``(nt,)``, channels ``(nt, nchan)`` with ``nt = nsteps // record_every + 1`` (fewer
-        if the run failed), status and provenance.
+        if the run failed or was interrupted), status and provenance.
+
+    Raises
+    ------
+    SimulationError
+        On numerical failure with ``on_error="raise"``.
+    KeyboardInterrupt
+        On Ctrl-C with ``on_interrupt="raise"`` (``.result``: the partial run).
     """
     if on_error not in ("raise", "return"):
         raise ConfigError(f"on_error = {on_error!r}: must be 'raise' or 'return'")
+    if on_interrupt not in ("raise", "return"):
+        raise ConfigError(f"on_interrupt = {on_interrupt!r}: must be 'raise' or 'return'")
     if not isinstance(config, Config):
         raise ConfigError(f"config: expected a smic Config (e.g. smic.scenario(...)), got "
                           f"{type(config).__name__}")
@@ -583,6 +597,12 @@ def simulate(config: Config, overrides: Mapping[str, Any] | None = None, *,
     result = SimResult.from_core(model, cfg, meta, out)
     if run.limits == _core.LimitMode.WARN and out["limit_index"] >= 0:
         warnings.warn(limit_message(model, cfg, out), LimitWarning, stacklevel=2)
+    interrupt = out.get("interrupt")  # a signal handler's exception (Ctrl-C) stopped the run
+    if interrupt is not None:
+        if on_interrupt == "return" and isinstance(interrupt, KeyboardInterrupt):
+            return result
+        interrupt.result = result
+        raise interrupt
     if not result.success and on_error == "raise":
         raise SimulationError(result.message, result)
     return result

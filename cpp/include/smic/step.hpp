@@ -66,6 +66,14 @@ bool sample_state(const Model& model, Data& data, SampleSink& sink);
 /// data.t): the aux checks, then the sink.  The lane stepper evaluates aux for W runs at once.
 void take_sample(const Model& model, Data& data, SampleSink& sink);
 
+/// Polled by `run` every 64 steps when given (smic.simulate: Ctrl-C); returning true stops
+/// the run early, like `cancel`.  It sees no Data: polling never changes the steps.
+class StopPoll {
+ public:
+  virtual ~StopPoll() = default;
+  virtual bool operator()() = 0;
+};
+
 /// THE run loop (single runs and batches): `nsteps` steps of `step`, sampling [x, aux] at t = 0
 /// and every `sample_every` steps into `sink`.  Stops at the first failure (the failing state
 /// is not sampled; data.fail_* say where; an aux evaluation error sets kEvalError at that
@@ -73,16 +81,19 @@ void take_sample(const Model& model, Data& data, SampleSink& sink);
 /// below it kIllConditioned, both at the sampled step, which is then not handed on).  A Data
 /// whose status is not kOk on entry (kInitError from reset) is left as is: no step, no sample.
 /// If `cancel` is non-null it is polled every 64 steps and the run stops early when it
-/// is set (status stays kOk, data.nstep < nsteps).  Returns the number of samples taken.
+/// is set (status stays kOk, data.nstep < nsteps); so does a `poll` that returns true.
+/// Returns the number of samples taken.
 std::int64_t run(const Model& model, Data& data, std::int64_t nsteps, int sample_every,
-                 SampleSink& sink, const std::atomic<bool>* cancel = nullptr);
+                 SampleSink& sink, const std::atomic<bool>* cancel = nullptr,
+                 StopPoll* poll = nullptr);
 
 /// Run `nsteps` steps, recording [x, aux] every `record_every` steps (and the initial state)
 /// into `out` (row-major, capacity rows of model.nchan()), times into `tout`: `run` with a
 /// recorder.  Returns the number of rows written.  Stops at the first failure (the failing
-/// state is not recorded; data.fail_* say where).
+/// state is not recorded; data.fail_* say where), or early when `poll` returns true.
 std::int64_t simulate(const Model& model, Data& data, std::int64_t nsteps, int record_every,
-                      double* tout, double* out, std::int64_t capacity);
+                      double* tout, double* out, std::int64_t capacity,
+                      StopPoll* poll = nullptr);
 
 /// Rows `simulate` writes for a run of `nsteps` recorded every `record_every` steps.
 inline std::int64_t record_rows(std::int64_t nsteps, int record_every) {
