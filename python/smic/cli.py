@@ -1,5 +1,6 @@
 """Command line: ``smic list``, ``smic run SCENARIO|CONFIG.toml --out DIR``,
-``smic sweep SWEEP.toml --out DIR``, ``smic compile MODEL.toml``, ``smic cache list|clear``."""
+``smic sweep SWEEP.toml --out DIR``, ``smic compile MODEL.toml``, ``smic cache list|clear``,
+``smic check DIR``."""
 
 from __future__ import annotations
 
@@ -12,7 +13,11 @@ import time
 import warnings
 from pathlib import Path
 
+from ._fileio import atomic_write, begin_output, write_summary
 from ._jsonutil import json_default as _json_default
+
+#: exit status of a command stopped by Ctrl-C (128 + SIGINT, as a shell reports it)
+EXIT_INTERRUPTED = 130
 
 
 class UsageError(Exception):
@@ -75,6 +80,29 @@ def _parse_value(text: str):
         return text
 
 
+def _check_vouched(target: str) -> None:
+    """Refuse a TOML file of an output folder that no longer matches the folder's
+    ``summary.json`` (a file cut short by a kill or edited): it would load silently as
+    another config.  Folders without ``summary.json`` and unvouched files are not checked."""
+    from ._fileio import SUMMARY, check_files
+    from .exceptions import ConfigError, OutputError
+
+    folder = Path(target).parent
+    if not (folder / SUMMARY).is_file():
+        return
+    try:
+        problems = check_files(folder, [Path(target).name, "model.toml"])
+    except OutputError as exc:
+        if exc.problems == [f"{SUMMARY}: no files record"]:
+            return  # written by an smic that did not vouch for its files: nothing to check
+        raise ConfigError(f"{target}: {exc}") from None
+    if problems:
+        raise ConfigError(
+            f"{target}: does not match {folder / SUMMARY} of the run that wrote it ("
+            + "; ".join(problems) + "): it was cut short or edited. Re-run from the original "
+            f"config; to run an edited copy, copy it out of {folder} (or delete {SUMMARY})")
+
+
 def _load(target: str, gains: str | None):
     from .documents import load_config
     from .exceptions import ConfigError
@@ -84,6 +112,7 @@ def _load(target: str, gains: str | None):
         if gains:
             raise ConfigError("--gains applies to a scenario name; in a TOML file write "
                               "gains = \"...\" next to scenario = \"...\"")
+        _check_vouched(target)
         return load_config(target)
     if target in list_scenarios():
         return scenario(target, **({"gains": gains} if gains else {}))
@@ -126,7 +155,6 @@ def _headline(model, metrics: dict) -> list[tuple[str, float, str]]:
 def cmd_run(args) -> int:
     from .analysis import analyze, metric_units
     from .analysis.criteria import evaluate_on, format_table, hard_failures, to_jsonable
-    from .config import to_toml
     from .models import get_model
     from .plotting import plot_run
     from .plugins import load as load_plugin
@@ -148,16 +176,12 @@ def cmd_run(args) -> int:
         print(design_report)
     draw = load_plugin("figures", cfg.figures, "figures") if cfg.figures else plot_run
     out = _output_dir(args.out)
+    begin_output(out)  # no summary.json until every file it vouches for is written
     t0 = time.perf_counter()
-    r = simulate(cfg, on_error="return")
+    r = simulate(cfg, on_error="return", on_interrupt="return")
     wall = time.perf_counter() - t0
     model = get_model(cfg.model)
-    if model.builtin or "spec" not in model.manifest:
-        (out / "config.toml").write_text(to_toml(cfg))
-    else:  # a user model: keep its description next to the config, so the folder re-runs
-        (out / "model.toml").write_text(model.spec.to_toml())
-        (out / "config.toml").write_text('model_file = "model.toml"\n' + to_toml(cfg))
-    r.to_csv(out / "trajectory.csv")
+    files = _write_run_files(out, cfg, model, r)
     report = {"scenario": cfg.name, "model": cfg.model, "success": r.success,
               "status": r.status, "message": r.message, "wall_time_s": wall,
               "t_end": float(r.time[-1]) if len(r.time) else None,
@@ -174,7 +198,14 @@ def cmd_run(args) -> int:
             report["criteria"] = to_jsonable(crit)
         if not args.no_figures:
             report["figures"] = [str(p.name) for p in draw(r, out)]
-    (out / "summary.json").write_text(json.dumps(report, indent=2, default=_json_default) + "\n")
+            files += [f for f in report["figures"] if (out / f).is_file()]
+    animation = None
+    if args.animate and r.status != "cancelled":
+        from .plotting.animate import animate
+
+        animation = animate(out, exaggeration=args.exaggeration)
+        files += [animation.name] if animation.parent == out else []
+    write_summary(out, report, files, default=_json_default)  # last: it vouches for the rest
     print(f"smic run {cfg.name or args.target}: {r.message} ({wall:.2f} s wall)")
     if "summary" in report:
         print("\nsummary (smic.analyze; every metric is in summary.json)")
@@ -185,10 +216,12 @@ def cmd_run(args) -> int:
         print(format_table(crit))
     print(f"\nwrote {out}/: config.toml, trajectory.csv, summary.json"
           + (f", {len(report.get('figures', []))} figures" if report.get("figures") else ""))
-    if args.animate:
-        from .plotting.animate import animate
-
-        print(f"wrote {animate(out, exaggeration=args.exaggeration)}")
+    if animation is not None:
+        print(f"wrote {animation}")
+    if r.status == "cancelled":
+        print(f"smic run: interrupted (Ctrl-C); {out}/ holds the run up to t = "
+              f"{float(r.time[-1]) if len(r.time) else 0.0:.6g} s", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if not r.success:
         return 2
     if args.strict and hard_failures(crit):
@@ -196,6 +229,22 @@ def cmd_run(args) -> int:
               + ", ".join(c.id for c in hard_failures(crit)), file=sys.stderr)
         return 1
     return 0
+
+
+def _write_run_files(out: Path, cfg, model, r) -> list[str]:
+    """Write config.toml (and model.toml for a user model) and trajectory.csv atomically;
+    return their names (summary.json vouches for them)."""
+    from .config import to_toml
+
+    if model.builtin or "spec" not in model.manifest:
+        atomic_write(out / "config.toml", to_toml(cfg))
+        files = ["config.toml"]
+    else:  # a user model: keep its description next to the config, so the folder re-runs
+        atomic_write(out / "model.toml", model.spec.to_toml())
+        atomic_write(out / "config.toml", 'model_file = "model.toml"\n' + to_toml(cfg))
+        files = ["model.toml", "config.toml"]
+    r.to_csv(out / "trajectory.csv")
+    return files + ["trajectory.csv"]
 
 
 def cmd_animate(args) -> int:
@@ -220,11 +269,10 @@ def cmd_sweep(args) -> int:
 
 
 def _sweep(args) -> int:
-    import shutil
+    from .sweep import load_sweep, sweep
 
-    from .config import to_toml
-    from .sweep import load_sweep, plot_sweep, sweep, to_parquet
-
+    if args.target.endswith(".toml"):
+        _check_vouched(args.target)  # DIR/sweep.toml of an earlier sweep: unchanged
     cfg, kw = load_sweep(args.target)
     scheduler = kw.pop("scheduler", None) or args.scheduler
     if args.threads is not None:
@@ -233,7 +281,9 @@ def _sweep(args) -> int:
         kw["backend"] = args.backend
     if args.no_progress:
         kw["progress"] = False
+    kw["on_interrupt"] = "return"  # Ctrl-C: keep and write the finished runs, exit 130
     out = _output_dir(args.out)
+    begin_output(out)  # no summary.json until every file it vouches for is written
     client = None
     if kw.get("backend") == "dask":
         try:
@@ -248,12 +298,13 @@ def _sweep(args) -> int:
     finally:
         if client is not None:
             client.close()
-    to_parquet(df, out / "sweep.parquet")
-    df.to_csv(out / "sweep.csv")
-    shutil.copyfile(args.target, out / "sweep.toml")
-    (out / "base_config.toml").write_text(to_toml(cfg))
-    figs = plot_sweep(df, out, df.attrs["metrics"])
     a = df.attrs
+    n_cancelled = int((df["status"] == "cancelled").sum())
+    if a.get("interrupted"):  # writing the figures takes seconds: say what is going on
+        print(f"smic sweep: interrupted (Ctrl-C): {a['n_runs'] - n_cancelled} of {a['n_runs']} "
+              f"runs finished; writing them to {out}/ (Ctrl-C again leaves it unfinished, "
+              "without summary.json)", file=sys.stderr, flush=True)
+    figs = _write_sweep(out, args.target, cfg, df)
     print(f"smic sweep {args.target}: {a['n_runs']} runs ({a['n_failed']} not ok) of "
           f"{a['model']} in {a['wall_time_s']:.2f} s, backend {a['backend']}, "
           f"{a['threads']} thread(s) per batch")
@@ -266,8 +317,33 @@ def _sweep(args) -> int:
         print(f"  {m:24s} {_fmt(v.min())[:12]:>12s} {_fmt(v.median())[:12]:>12s} "
               f"{_fmt(v.max())[:12]:>12s}  {a['units'].get(m, '')}")
     print(f"\nwrote {out}/: sweep.parquet, sweep.csv, sweep.toml, base_config.toml, "
-          f"{len(figs)} figures")
+          f"{len(figs)} figures, summary.json")
+    if a.get("interrupted"):
+        print(f"smic sweep: interrupted (Ctrl-C): {a['n_runs'] - n_cancelled} of {a['n_runs']} "
+              f"runs finished and written; {n_cancelled} marked status \"cancelled\"",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
+
+
+def _write_sweep(out: Path, target: str, cfg, df) -> list:
+    """Write the sweep folder (each file atomically, summary.json last); return the figures."""
+    from .config import to_toml
+    from .sweep import plot_sweep, to_parquet
+
+    to_parquet(df, out / "sweep.parquet")
+    atomic_write(out / "sweep.csv", df.to_csv())
+    atomic_write(out / "sweep.toml", Path(target).read_bytes())
+    atomic_write(out / "base_config.toml", to_toml(cfg))
+    figs = plot_sweep(df, out, df.attrs["metrics"])
+    a = df.attrs
+    report = {"command": "smic sweep", "sweep": Path(target).name, "model": a["model"],
+              "n_runs": a["n_runs"], "n_failed": a["n_failed"],
+              "n_cancelled": int((df["status"] == "cancelled").sum()),
+              "interrupted": bool(a.get("interrupted", False)), "wall_time_s": a["wall_time_s"]}
+    files = ["sweep.parquet", "sweep.csv", "sweep.toml", "base_config.toml"]
+    write_summary(out, report, files + [f.name for f in figs], default=_json_default)
+    return figs
 
 
 def _fmt(v) -> str:
@@ -347,6 +423,22 @@ def cmd_reproduce(args) -> int:
     for r in hard_fail:
         print(f"  HARD not met: {r['id']}: {r['criterion']} (measured {r['measured']})")
     return 0 if not hard_fail else 1
+
+
+def cmd_check(args) -> int:
+    from ._fileio import verify_output
+    from .exceptions import OutputError
+
+    try:
+        files = verify_output(args.folder)
+    except OutputError as exc:
+        print(f"smic check {args.folder}: NOT consistent", file=sys.stderr)
+        for line in exc.problems:
+            print(f"  {line}", file=sys.stderr)
+        return 1
+    print(f"smic check {args.folder}: ok, summary.json vouches for {len(files)} files "
+          "(size, SHA-256, CSV rows): " + ", ".join(files))
+    return 0
 
 
 def cmd_export_controller(args) -> int:
@@ -446,12 +538,17 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--quick", action="store_true", help="shorter scans (the tests use this)")
     pp.add_argument("--animate", action="store_true", help="also write a GIF of model 1")
     pp.set_defaults(fn=cmd_reproduce)
+    pv = sub.add_parser("check", help="check an output folder (smic run, sweep, reproduce) "
+                        "against its summary.json: exit 1 naming each missing or changed file")
+    pv.add_argument("folder", help="DIR of `smic run|sweep|reproduce ... --out DIR`")
+    pv.set_defaults(fn=cmd_check)
     return ap
 
 
 def main(argv=None) -> int:
     """Run the ``smic`` command line; return the exit status (0 ok, 1 a HARD criterion not
-    met, 2 a usage, config or run error)."""
+    met or an inconsistent folder (``smic check``), 2 a usage, config or run error, 130
+    interrupted by Ctrl-C)."""
     from .exceptions import ConfigError, SmicError
 
     args = build_parser().parse_args(argv)
@@ -461,6 +558,9 @@ def main(argv=None) -> int:
     except (ConfigError, SmicError, UsageError) as exc:
         print(f"smic: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # no traceback; an unfinished output folder has no summary.json
+        print("smic: interrupted (Ctrl-C)", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":
