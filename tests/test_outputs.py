@@ -264,3 +264,7 @@ def test_ctrl_c_in_smic_sweep_writes_the_finished_runs_and_exits_130(tmp_path):
     assert set(smic.verify_output(out)) >= {"sweep.parquet", "sweep.csv", "sweep.toml",
                                              "base_config.toml"}
     assert smic.verify_output(out)["sweep.csv"]["rows"] == 4
+    # the folder's sweep.toml, cut short, is refused before anything runs
+    (out / "sweep.toml").write_text(_SWEEP[:-20])
+    rc = cli.main(["sweep", str(out / "sweep.toml"), "--out", str(tmp_path / "again")])
+    assert rc == 2 and not (tmp_path / "again").exists()

@@ -101,6 +101,21 @@ def test_road_input_sine_moves_the_base():
     assert np.ptp(r["q.y"]) > 0.008
 
 
+def test_on_interrupt_is_checked_and_a_thread_run_is_not_polled():
+    cfg = smic.scenario("model1-wall").replace({"sim.t_final": 0.05})
+    with pytest.raises(smic.ConfigError, match="on_interrupt = 'ignore': must be 'raise' or "
+                                                "'return'"):
+        smic.simulate(cfg, on_interrupt="ignore")
+    # off the main thread nothing polls Ctrl-C: the same bits as on it
+    import threading
+
+    got = []
+    t = threading.Thread(target=lambda: got.append(smic.simulate(cfg, on_interrupt="return")))
+    t.start()
+    t.join()
+    np.testing.assert_array_equal(got[0].data, smic.simulate(cfg).data)
+
+
 def test_cli_run_writes_outputs(tmp_path):
     out = tmp_path / "res"
     p = subprocess.run([sys.executable, "-m", "smic.cli", "run", "model1-roof", "--out", str(out),
@@ -111,6 +126,7 @@ def test_cli_run_writes_outputs(tmp_path):
     assert (out / "trajectory.csv").stat().st_size > 0
     assert len(list(out.glob("*.png"))) >= 9
     assert smic.load_config(out / "config.toml").sim.t_final == 6.0
+    assert set(smic.verify_output(out)) == {"config.toml", "trajectory.csv", *s["figures"]}
 
 
 def test_cli_errors_are_clear(tmp_path):

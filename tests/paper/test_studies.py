@@ -82,3 +82,8 @@ def test_reproduce_quick_writes_report_and_figures(tmp_path):
         assert (tmp_path / f"{stem}.png").stat().st_size > 10_000
     assert (tmp_path / "study3_tikhonov.pdf").exists()
     assert np.isfinite(rep["provenance"]["wall_time_s"])
+    # summary.json, written last, vouches for the report and every figure
+    import smic
+
+    files = smic.verify_output(tmp_path)
+    assert {"report.json", "report.md", *rep["figures"]} == set(files)
