@@ -146,7 +146,8 @@ _KILL_MIDWAY = textwrap.dedent("""
     import numpy as np
     from smic import cli
     savetxt = np.savetxt
-    def savetxt_then_die(fh, X, **kw):  # half of the rows reach the file, then SIGKILL
+    def savetxt_then_die(fname, X, **kw):  # half of the rows reach the file, then SIGKILL
+        fh = open(fname, "w") if isinstance(fname, (str, os.PathLike)) else fname
         savetxt(fh, X[: len(X) // 2], **kw)
         fh.flush()
         os.kill(os.getpid(), signal.SIGKILL)
@@ -183,7 +184,7 @@ _LONG_RUN = textwrap.dedent("""
         {"sim.dt": 1e-6, "sim.t_final": 80.0, "sim.record_every": 1000})
     print("running", flush=True)
     try:
-        r = smic.simulate(cfg, on_interrupt=mode)
+        r = smic.simulate(cfg, **({} if mode == "raise" else {"on_interrupt": mode}))
         how = "returned"
     except KeyboardInterrupt as exc:
         r, how = exc.result, "raised"
