@@ -118,6 +118,18 @@ def test_a_config_cut_at_any_line_boundary_is_refused(capsys, tmp_path):
     assert rc == 2 and "config.toml: sha256" in err and "copy it out of" in err
 
 
+def test_a_user_model_folder_refuses_a_changed_model_toml(capsys, tmp_path):
+    examples = Path(__file__).resolve().parents[1] / "docs" / "examples"
+    rc, _, err = _main(capsys, "run", examples / "arm3_wall.toml", "--out", tmp_path, *SHORT)
+    assert rc == 0, err
+    assert set(smic.verify_output(tmp_path)) == {"model.toml", "config.toml", "trajectory.csv"}
+    with open(tmp_path / "model.toml", "a") as fh:
+        fh.write("# edited\n")
+    rc, _, err = _main(capsys, "run", tmp_path / "config.toml", "--out", tmp_path / "again",
+                       *SHORT)
+    assert rc == 2 and "model.toml: size" in err and "config.toml" not in err.split("(")[1]
+
+
 def test_a_failed_rerun_into_a_finished_folder_leaves_no_summary(capsys, tmp_path, monkeypatch):
     old = _finished_run(capsys, tmp_path)
     old_csv = (tmp_path / "trajectory.csv").read_bytes()

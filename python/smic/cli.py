@@ -538,11 +538,16 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--quick", action="store_true", help="shorter scans (the tests use this)")
     pp.add_argument("--animate", action="store_true", help="also write a GIF of model 1")
     pp.set_defaults(fn=cmd_reproduce)
+    _add_check(sub)
+    return ap
+
+
+def _add_check(sub) -> None:
+    """The ``smic check DIR`` subcommand (smic.verify_output)."""
     pv = sub.add_parser("check", help="check an output folder (smic run, sweep, reproduce) "
                         "against its summary.json: exit 1 naming each missing or changed file")
     pv.add_argument("folder", help="DIR of `smic run|sweep|reproduce ... --out DIR`")
     pv.set_defaults(fn=cmd_check)
-    return ap
 
 
 def main(argv=None) -> int:
