@@ -281,3 +281,17 @@ def test_ctrl_c_in_smic_sweep_writes_the_finished_runs_and_exits_130(tmp_path):
     (out / "sweep.toml").write_text(_SWEEP[:-20])
     rc = cli.main(["sweep", str(out / "sweep.toml"), "--out", str(tmp_path / "again")])
     assert rc == 2 and not (tmp_path / "again").exists()
+
+
+@POSIX
+def test_ctrl_c_in_smic_run_writes_the_run_so_far_and_exits_130(tmp_path):
+    argv = [sys.executable, "-c", "import sys; from smic import cli; print('go', flush=True); "
+            "sys.exit(cli.main(sys.argv[1:]))", "run", "model1-wall", "--out", str(tmp_path),
+            "--set", "sim.dt=1e-6", "--set", "sim.t_final=80", "--set", "sim.record_every=1000"]
+    proc, _, err, waited = _interrupt(argv, 3.0)
+    print(f"smic run: SIGINT to exit {waited:.3f} s")
+    assert proc.returncode == 130, err
+    assert "smic run: interrupted (Ctrl-C); " in err and "Traceback" not in err
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "cancelled" and not summary["success"]
+    assert smic.verify_output(tmp_path)["trajectory.csv"]["rows"] > 100

@@ -203,8 +203,8 @@ def cmd_run(args) -> int:
     if args.animate and r.status != "cancelled":
         from .plotting.animate import animate
 
+        # not vouched for: `smic animate DIR` may rewrite it with other frames
         animation = animate(out, exaggeration=args.exaggeration)
-        files += [animation.name] if animation.parent == out else []
     write_summary(out, report, files, default=_json_default)  # last: it vouches for the rest
     print(f"smic run {cfg.name or args.target}: {r.message} ({wall:.2f} s wall)")
     if "summary" in report:
