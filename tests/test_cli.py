@@ -160,3 +160,20 @@ def test_user_model_provenance_is_its_cache_entry(tmp_path):
     prov = smic.result.provenance(m, cfg)
     assert prov["model_hash"] == m.content_hash == build["content_hash"]
     assert prov["model_flags"].split() == build["command"][1:]
+
+
+def test_every_subcommand_help_describes_it(capsys):
+    """``smic <command> --help`` says what the command does (not only its usage line)."""
+    for action in cli.build_parser()._subparsers._group_actions:
+        for name, parser in action.choices.items():
+            assert parser.description, f"smic {name} --help has no description"
+    rc, out, _ = _main(capsys, "cache", "--help")
+    assert rc == 0 and "per-user cache" in out and "list: the builds" in out
+
+
+def test_a_failed_run_says_why_nothing_else_was_written(capsys, tmp_path):
+    rc, _, err = _main(capsys, "run", "model1-wall", "--out", str(tmp_path / "r"),
+                       "--set", "sim.dt=0.2", "--set", "sim.t_final=2.0")
+    assert rc == 2
+    assert any("the run failed" in line and "no metrics, criteria or figures" in line
+               for line in err), err

@@ -223,6 +223,8 @@ def cmd_run(args) -> int:
               f"{float(r.time[-1]) if len(r.time) else 0.0:.6g} s", file=sys.stderr)
         return EXIT_INTERRUPTED
     if not r.success:
+        print(f"smic run: the run failed ({r.status}), so no metrics, criteria or figures were "
+              f"written; {out}/ holds the trajectory up to the failure", file=sys.stderr)
         return 2
     if args.strict and hard_failures(crit):
         print(f"smic run --strict: {len(hard_failures(crit))} HARD criteria not met: "
@@ -471,7 +473,10 @@ def build_parser() -> argparse.ArgumentParser:
                                  "flexible-base mobile manipulators")
     ap.add_argument("--version", action="version", version=f"smic {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
-    sub.add_parser("list", help="list models and scenarios").set_defaults(fn=cmd_list)
+    sub.add_parser("list", help="list models and scenarios",
+                   description="List the registered models (coordinates, description) and "
+                   "scenarios (what each runs, its gain sets); `smic run NAME --out DIR` runs "
+                   "one.").set_defaults(fn=cmd_list)
     pr = sub.add_parser("run", help="run a scenario or a TOML config; write figures and summary")
     pr.add_argument("target", help="scenario name (see `smic list`) or CONFIG.toml")
     pr.add_argument("--out", required=True, help="output directory")
@@ -516,8 +521,14 @@ def build_parser() -> argparse.ArgumentParser:
     pc.add_argument("--cache", default=None, help="cache directory (default: $SMIC_CACHE_DIR "
                     "or ~/.cache/smic)")
     pc.set_defaults(fn=cmd_compile)
-    pk = sub.add_parser("cache", help="list or clear the compiled user models")
-    pk.add_argument("action", choices=["list", "clear"])
+    pk = sub.add_parser("cache", help="list or clear the compiled user models",
+                        description="The compiled user models (smic compile, or a first run "
+                        "of a model_file config) live in a per-user cache ($SMIC_CACHE_DIR or "
+                        "~/.cache/smic; its trust rules: docs/cache.md). `list` shows each "
+                        "build (model, variant groups, key, size); `clear` removes them (all, "
+                        "or --model NAME's) and stale temporaries of killed compiles.")
+    pk.add_argument("action", choices=["list", "clear"],
+                    help="list: the builds in the cache; clear: remove them")
     pk.add_argument("--model", default=None, help="clear only this model's builds")
     pk.add_argument("--cache", default=None, help="cache directory (default: $SMIC_CACHE_DIR "
                     "or ~/.cache/smic)")
@@ -541,6 +552,10 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--animate", action="store_true", help="also write a GIF of model 1")
     pp.set_defaults(fn=cmd_reproduce)
     _add_check(sub)
+    for choice in sub._choices_actions:  # `smic X --help` opens with what X does
+        p = sub.choices[choice.dest]
+        if p.description is None and choice.help:
+            p.description = choice.help[0].upper() + choice.help[1:] + "."
     return ap
 
 

@@ -94,7 +94,8 @@ def test_a_reference_that_stops_short_misses_the_force():
     ref = [dict(vars(row)) for row in cfg.task.reference]
     ref[0]["stop_offset"] = 0.031
     _, designed, _ = _designed("panda")
-    r = _run(designed.replace({"task.reference": ref}))
+    with pytest.warns(smic.SettingWarning, match="settle near 9 N, not 10 N"):  # said first
+        r = _run(designed.replace({"task.reference": ref}))
     assert r.success
     assert abs(_mean_tail_force(r) - 10.0) > FORCE_TOL * 10.0
 
