@@ -172,8 +172,11 @@ def test_every_subcommand_help_describes_it(capsys):
 
 
 def test_a_failed_run_says_why_nothing_else_was_written(capsys, tmp_path):
-    rc, _, err = _main(capsys, "run", "model1-wall", "--out", str(tmp_path / "r"),
-                       "--set", "sim.dt=0.2", "--set", "sim.t_final=2.0")
+    with warnings.catch_warnings():  # dt = 0.2 s: 3 times the RK4 limit, a one-line warning
+        warnings.simplefilter("always")
+        rc, _, err = _main(capsys, "run", "model1-wall", "--out", str(tmp_path / "r"),
+                           "--set", "sim.dt=0.2", "--set", "sim.t_final=2.0")
+    assert err[0].startswith("smic: warning: StabilityWarning: sim.dt = 0.2 s")
     assert rc == 2
     assert any("the run failed" in line and "no metrics, criteria or figures" in line
                for line in err), err

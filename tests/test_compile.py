@@ -194,7 +194,9 @@ def test_every_compile_is_announced_on_stderr_and_a_hit_is_silent(cache, tiny_fi
     assert err[-1].startswith("smic: compiled tiny (nominal) in ")
     smic.compile_model(tiny_file)  # a hit: no wait, no line
     assert capfd.readouterr().err == ""
-    smic.compile_model(tiny_file, force=True)  # the estimate is the last build's time
+    d = smic.ModelSpec.from_toml(tiny_file).to_dict()
+    d["doc"] = "another build of tiny"  # a new build: the estimate is the last one's time
+    smic.compile_model(d)
     assert re.match(r"smic: compiling tiny \(nominal\), first use of this build: ~\d+ s like "
                     r"its last build", capfd.readouterr().err)
 

@@ -100,6 +100,7 @@ def valid_overrides(draw, base):
 def _run(cfg):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StabilityWarning)
+        warnings.simplefilter("ignore", smic.SettingWarning)  # e.g. a soft surface's set point
         try:
             return smic.simulate(cfg)
         except SimulationError as exc:

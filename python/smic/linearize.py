@@ -35,7 +35,8 @@ from .models import Model, get_model
 
 #: the operating points :func:`linearize` knows by name
 POINTS = ("contact", "free")
-#: |Re lambda| below this [1/s] is a neutral mode (a coordinate no force holds, e.g. a drift)
+#: a mode whose real part is smaller than this in magnitude [1/s] is neutral (a coordinate no
+#: force holds, e.g. a drift)
 NEUTRAL_RATE = 1e-6
 #: Newton's method on xdot(x) = 0: iterations and the relative residual that counts as converged
 NEWTON_STEPS, NEWTON_TOL = 30, 1e-11

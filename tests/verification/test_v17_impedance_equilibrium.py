@@ -66,6 +66,7 @@ def test_a_surface_at_x_d_breaks_the_equilibrium(case):
     cfg = smic.scenario(case)
     s = cfg.environment.surface
     moved = s.offset + float(np.linalg.norm(cfg.task.F_d)) / s.stiffness
-    r, e_channel, F_d = _run(case, 100.0, 0.02, {"environment.surface.offset": moved})
+    with pytest.warns(smic.SettingWarning, match="the force will settle near"):  # said first
+        r, e_channel, F_d = _run(case, 100.0, 0.02, {"environment.surface.offset": moved})
     e_max, f_max, _ = _equilibrium_errors(r, e_channel, F_d)
     assert e_max > 100 * E_TOL and f_max > 100 * F_TOL, (e_max, f_max)
