@@ -22,7 +22,29 @@ from .spec_parts import (ArmSpec, BodySpec, ContactSurfaceSpec, DiffDriveBase, E
 from .urdf import import_urdf, package_file
 
 __all__ = ["read_table", "read_list", "TOP_LEVEL_READERS", "model_fields_from_dict", "read_toml",
-           "read_arm", "to_plain", "toml_loads", "toml_string", "dict_to_toml"]
+           "read_arm", "to_plain", "toml_loads", "toml_string", "dict_to_toml", "MAX_NESTING",
+           "too_deep"]
+
+#: levels of nested tables and arrays a description (or a config) may have; the deepest real
+#: ones have 4 (``arms[0].parameters.<link>[0]``, a 3x3 ``bodies[0].inertia``), and the readers
+#: and checks recurse
+MAX_NESTING = 32
+
+
+def too_deep(data, limit: int = MAX_NESTING) -> bool:
+    """Whether ``data`` (dicts, lists and tuples) nests deeper than ``limit`` levels (iterative:
+    the structure may be deeper than the recursion limit)."""
+    stack = [(data, 0)]
+    while stack:
+        v, depth = stack.pop()
+        if isinstance(v, dict):
+            v = list(v.values())
+        elif not isinstance(v, (list, tuple)):
+            continue
+        if depth >= limit:
+            return True
+        stack.extend((x, depth + 1) for x in v)
+    return False
 
 
 def _fields(cls) -> list:
@@ -112,6 +134,8 @@ def model_fields_from_dict(d, names, *, base_dir=None) -> dict:
     """
     if not isinstance(d, dict):
         fail("spec", d, "expected a table (dict)")
+    if too_deep(d):
+        raise SpecError(f"spec: tables and arrays nested more than {MAX_NESTING} levels deep")
     for k in d:
         if k not in names:
             raise SpecError(f"{k}: unknown key{suggest(k, names)}; allowed: "
@@ -157,6 +181,10 @@ def read_toml(source, base_dir=None) -> tuple[dict, object]:
         data = loads(text)
     except ValueError as exc:  # tomllib.TOMLDecodeError is a ValueError
         raise SpecError(f"{where}: not valid TOML: {exc}") from None
+    except RecursionError:  # the parser recurses into nested arrays and inline tables
+        data = None
+    if data is None or too_deep(data):
+        raise SpecError(f"{where}: tables and arrays nested more than {MAX_NESTING} levels deep")
     return data, base_dir
 
 

@@ -71,7 +71,7 @@ def _parse_value(text: str):
         raise UsageError(f"--set value {text!r}: must be a single line")
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # deep [[[...]]]: a string, then refused
         return text
 
 

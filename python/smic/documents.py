@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping
 
-from ._toml import tomllib
+from ._toml import load_document
 from .compile import compile_model
 from .config import DOCUMENT_KEYS, SECTIONS, TOP_LEVEL, Config
 from .config.values import _check_keys
@@ -28,14 +28,7 @@ def load_config(path) -> Config:
     ``gains = "paper_strict"``) and override any of its fields in the sections; without
     ``scenario`` it must give ``model`` and is validated on the defaults.
     """
-    try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, ValueError) as exc:
-        # ValueError: e.g. an integer literal longer than Python converts
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the config file ({exc.strerror or exc})") from None
+    raw = load_document(path, "config")
     described = _model_description_keys(raw)
     if described:  # a model description handed over as a config: say so instead of "unknown key"
         keys = ", ".join(described[:3]) + (", ..." if len(described) > 3 else "")

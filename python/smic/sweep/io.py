@@ -89,17 +89,11 @@ def load_sweep(path) -> tuple[Config, dict]:
         "controller.k_s" = [0.5, 1.0, 2.0]
         "controller.phi" = [0.01, 0.05]
     """
-    from .._toml import tomllib
+    from .._toml import load_document
 
     from ..documents import config_from_document, load_config
 
-    try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the sweep file ({exc.strerror or exc})") from None
+    raw = load_document(path, "sweep")
     spec = raw.pop("sweep", None)
     if not isinstance(spec, Mapping):
         raise ConfigError(f"{path}: missing [sweep] table (with grid, points or samples + "
