@@ -51,3 +51,37 @@ def test_expression_evaluator_matches_python():
     x = ca.SX.sym("x")
     f = ca.Function("f", [x], [evaluate("sqrt(x) * abs(-x) + 2", {"x": x})])
     assert float(f(4.0)) == pytest.approx(2 * 4 + 2)
+
+
+def _balanced(depth: int) -> str:
+    """A sum of 2**depth names nested only ``depth`` levels deep."""
+    return "a" if depth == 0 else f"({_balanced(depth - 1)})+({_balanced(depth - 1)})"
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ("9**9**9", "not a finite number"),  # hung for > 120 s (exact integer power)
+    ("10.0**400", "not a finite number"), ("1e308 * 10", "not a finite number"),
+    ("1/0", "division by zero"), ("0**-1", "0 to a negative power"),
+    ("sqrt(-1.0)", "sqrt((-1.0)) is not defined"), ("exp(1000)", "exp(1000) is not a finite"),
+    ("(-8)**(1/3)", "negative base to a fractional power"),
+    ("m1/0", "divides by zero"), ("m1/(2 - 2)", "the divisor '2 - 2' is 0"),
+    ("m1 + sqrt(-2)", "not defined"),
+    ("(" * 250 + "1" + ")" * 250, "not an expression"),  # the parser's own limit
+    ("-" * 1500 + "1", "nested too deeply"), ("+".join(["a"] * 150), "nested too deeply"),
+    ("+".join(["a"] * 20000), "too long"), ("-" * 50000 + "1", "too long"),
+    (_balanced(8), "too large"),
+])
+def test_expression_errors_are_spec_errors(text, fragment):
+    # ZeroDivisionError, OverflowError, ValueError, TypeError (complex) or RecursionError before
+    with pytest.raises(SpecError) as exc:
+        parse_expression(text)
+    assert fragment in str(exc.value)
+
+
+def test_constant_parts_keep_their_values():
+    # the exact integer arithmetic of the cases that worked stays (constants of the generated
+    # code are bit-for-bit the same), the rest is float arithmetic
+    assert evaluate("2**10", {}) == 1024 and isinstance(evaluate("2**10", {}), int)
+    assert evaluate("3**40", {}) == 3 ** 40 and evaluate("-0", {}) == 0
+    assert evaluate("2**0.5", {}) == 2 ** 0.5 and evaluate("10**-3", {}) == 10 ** -3
+    assert evaluate("sqrt(2)/3", {}) == np.sqrt(2) / 3

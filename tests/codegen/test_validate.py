@@ -112,6 +112,15 @@ BAD = [
     (_set("bodies.2.inertia", [1, 1, 1, 2, 0, 0]), ["bodies[2].inertia",
                                                     "positive semi-definite"]),
     (_set("bodies.3.name", "link1"), ["bodies[3].name = 'link1'", "duplicate body name"]),
+    # constant parts evaluated at validation (issue 22): refused here, not at run time
+    (_set("bodies.2.mass", "m1/0"), ["bodies[2].mass = 'm1/0'", "divides by zero",
+                                     "every parameter value"]),
+    (_set("bodies.2.mass", "m1*(2 - 2)**-1"), ["bodies[2].mass", "0 to a negative power"]),
+    (_set("bodies.2.inertia", ["1e308*10", 1, 1]), ["bodies[2].inertia[0] = '1e308*10'",
+                                                    "not a finite number"]),
+    (_set("bodies.2.com", ["L1 + sqrt(-1)", 0, 0]), ["bodies[2].com[0]", "sqrt((-1))",
+                                                      "not defined"]),
+    (_set("bodies.2.mass", "9**9**9"), ["bodies[2].mass = '9**9**9'", "not a finite number"]),
     # flexible
     (_delete("flexible"), ["flexible: missing"]),
     (_set("flexible.coordinates", []), ["flexible.coordinates", "non-empty"]),
@@ -208,4 +217,25 @@ def test_flexible_base_coordinate_rejected():
     d = registry().MODELS["model2"].to_dict()
     d["flexible"]["suspension"]["heave"], d["flexible"]["suspension"]["pitch"] = "theta_b", "z_b"
     with pytest.raises(SpecError, match="must be a prismatic joint"):
+        ModelSpec.from_dict(d)
+
+
+@pytest.mark.parametrize("text", [
+    "name = 'deep'\ngravity = " + "[" * 600 + "]" * 600,
+    "name = 'deep'\ndoc = " + "{a = " * 600 + "1" + "}" * 600,
+    "name = 'deep'\ngravity = " + "[" * 40 + "]" * 40,  # parses, but deeper than the checks go
+])
+def test_deep_toml_is_a_spec_error(text):
+    # a RecursionError from tomllib (or from the readers) before issue 22
+    with pytest.raises(SpecError, match="nested more than 32 levels"):
+        ModelSpec.from_toml(text)
+
+
+def test_deep_dict_is_a_spec_error():
+    d = ModelSpec.from_toml(MODEL1_TOML).to_dict()
+    deep = [0.0]
+    for _ in range(5000):
+        deep = [deep]
+    d["gravity"] = deep
+    with pytest.raises(SpecError, match="nested more than 32 levels"):
         ModelSpec.from_dict(d)
