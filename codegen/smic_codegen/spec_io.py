@@ -171,6 +171,9 @@ def read_toml(source, base_dir=None) -> tuple[dict, object]:
         except OSError as exc:
             raise SpecError(f"model description {str(path)!r}: cannot read "
                             f"({exc.strerror or exc})") from None
+        except (UnicodeDecodeError, ValueError) as exc:  # ValueError: a NUL in the path
+            raise SpecError(f"model description {str(path)!r}: not UTF-8 text (TOML is UTF-8; "
+                            f"{exc})") from None
         if base_dir is None:
             base_dir = path.resolve().parent
     elif isinstance(source, str):
@@ -201,7 +204,8 @@ def read_arm(arm, path: str) -> tuple[list, list, list, dict]:
             source = package_file(arm.package, arm.urdf)
         imp = import_urdf(source, parent=arm.parent, origin=arm.origin, rpy=arm.rpy,
                           prefix=arm.prefix, base_dir=arm.base_dir, lock=arm.lock.as_dict(),
-                          parameters=arm.parameters.as_dict())
+                          parameters=arm.parameters.as_dict(),
+                          balance_inertia=bool(arm.balance_inertia))
     except SpecError as exc:
         raise SpecError(f"{path}: {exc}") from None
     except (OSError, ValueError) as exc:

@@ -399,6 +399,9 @@ class ArmSpec:
     parameters : Table
         URDF link name -> tuple of ``"mass"``, ``"com"``, ``"inertia"``: those inertial values
         become model parameters (``urdf.import_urdf``).
+    balance_inertia : bool or None
+        True: repair link inertias whose principal moments break the triangle inequality
+        (``urdf.import_urdf``); left out (None) or false: refuse them.
     base_dir : str or None
         Directory ``urdf`` is resolved against (not part of the description's content).
     """
@@ -412,6 +415,7 @@ class ArmSpec:
     package: str | None = None
     lock: Table = Table()
     parameters: Table = Table()
+    balance_inertia: bool | None = None  # None, not False: the content key of older arms stays
     base_dir: str | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):

@@ -17,9 +17,10 @@ What is read
 * Rejected with :class:`UrdfError` (a ``SpecError``, so a ``ValueError``):
   ``floating`` and ``planar`` joints (the base of a smic model is the description's flexible
   coordinates / ``[base]``), ``<mimic>``, several root links, kinematic loops, references to
-  missing links, non-finite or malformed numbers, a zero axis, a negative mass and an inertia
+  missing links, non-finite or malformed numbers, a zero axis, a negative mass, an inertia
   that is not positive definite (an all-zero inertia, i.e. a point mass or a massless link, is
-  allowed).
+  allowed) and one whose principal moments break the triangle inequality (``balance_inertia``
+  repairs those), a file that is not XML in a known encoding.
 
 How URDF frames become smic joint frames
 ----------------------------------------
@@ -53,7 +54,7 @@ import numpy as np
 from .errors import SpecError, suggest
 
 __all__ = ["UrdfError", "UrdfImport", "import_urdf", "link_frames", "load_urdf", "rpy_matrix",
-           "LIMIT_KEYS", "PARAMETER_FIELDS", "package_file"]
+           "LIMIT_KEYS", "PARAMETER_FIELDS", "TRIANGLE_RTOL", "package_file"]
 
 
 class UrdfError(SpecError):
@@ -65,6 +66,9 @@ _AXIS_NAMES = ("x", "y", "z")
 _SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
 #: components of a normalised axis smaller than this are treated as zero (principal axis)
 _AXIS_SNAP = 1e-12
+#: principal moments A <= B <= C of a rigid body satisfy A + B >= C; a shortfall up to this
+#: fraction of C is accepted as the rounding of printed values (a rod or a lamina has equality)
+TRIANGLE_RTOL = 1e-4
 
 
 def rpy_matrix(rpy) -> np.ndarray:
@@ -146,7 +150,25 @@ def _origin(parent_elem, desc: str):
     return xyz, rpy_matrix(rpy)
 
 
-def _parse_link(el) -> _Link:
+def _triangle(I: np.ndarray, desc: str, balance: bool) -> np.ndarray:
+    """``I`` (positive definite) if its principal moments satisfy the triangle inequality,
+    else, with ``balance``, ``I`` with its two smaller moments raised equally until they do
+    (the least change; the principal axes stay), else a UrdfError."""
+    ev, V = np.linalg.eigh(I)
+    short = ev[2] - ev[0] - ev[1]
+    if short <= TRIANGLE_RTOL * ev[2]:
+        return I
+    if not balance:
+        raise UrdfError(
+            f"{_where(desc, 'inertia', 'ixx..izz')}: the principal moments {ev.tolist()} break "
+            f"the triangle inequality ({ev[0]:.6g} + {ev[1]:.6g} < {ev[2]:.6g}; a rigid body has "
+            "A + B >= C); correct the inertia, or set balance_inertia = true on the arm to raise "
+            "the two smaller moments until it holds")
+    ev = ev + np.array([short / 2, short / 2, 0.0])
+    return (V * ev) @ V.T
+
+
+def _parse_link(el, balance: bool = False) -> _Link:
     name = el.get("name")
     if not name:
         raise UrdfError("URDF <link>: missing attribute name")
@@ -181,6 +203,7 @@ def _parse_link(el) -> _Link:
                 f"{_where(desc, 'inertia', 'ixx..izz')}: the inertia matrix is not positive "
                 f"definite (eigenvalues {ev.tolist()}); give a positive definite inertia about "
                 "the COM, or all zeros for a point mass / massless link")
+        I = _triangle(I, desc, balance)
     link.mass = float(mass)
     link.com = xyz
     link.inertia = R @ I @ R.T
@@ -302,41 +325,52 @@ def package_file(package: str, path: str) -> str:
 
 
 def _read(source, base_dir):
-    """The XML root of ``source`` (path or XML text)."""
-    if isinstance(source, bytes):
-        source = source.decode("utf-8")
-    if isinstance(source, str) and source.lstrip().startswith("<"):
-        text, where = source, "URDF text"
+    """The XML root of ``source`` (path, XML text, or XML bytes).
+
+    Files and bytes go to the XML parser undecoded: it reads their byte-order mark and
+    ``encoding`` declaration (UTF-8 without either), so a UTF-16 file is read as such and
+    bytes that are not in the declared encoding are a "not well-formed" error naming the file.
+    """
+    if isinstance(source, bytes) and (b"\x00" in source or source.lstrip()[:1] in (
+            b"<", b"\xef", b"\xfe", b"\xff")):
+        data, where = source, "URDF text"  # XML bytes (UTF-16, or behind a byte-order mark)
+    elif isinstance(source, str) and source.lstrip().startswith("<"):
+        data, where = source, "URDF text"
     else:
-        path = os.fspath(source)
+        path = os.fsdecode(source) if isinstance(source, bytes) else os.fspath(source)
         if base_dir is not None and not os.path.isabs(path):
             path = os.path.join(os.fspath(base_dir), path)
         try:
-            with open(path, encoding="utf-8") as fh:
-                text = fh.read()
-        except OSError as exc:
-            raise UrdfError(f"urdf: cannot read {path!r} ({exc.strerror}); give a URDF file "
-                            "path or the URDF XML text") from None
+            with open(path, "rb") as fh:
+                data = fh.read()
+        except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+            raise UrdfError(f"urdf: cannot read {path!r} ({getattr(exc, 'strerror', None) or exc})"
+                            "; give a URDF file path or the URDF XML text") from None
         where = f"URDF file {path!r}"
     try:
-        root = ET.fromstring(text)
+        root = ET.fromstring(data)
     except ET.ParseError as exc:
-        raise UrdfError(f"{where}: not well-formed XML ({exc})") from None
+        raise UrdfError(f"{where}: not well-formed XML in its declared encoding (UTF-8 unless "
+                        f"a byte-order mark or <?xml encoding=...?> says otherwise): {exc}"
+                        ) from None
+    except (LookupError, ValueError) as exc:  # an unknown encoding declaration
+        raise UrdfError(f"{where}: cannot decode the XML ({exc})") from None
     if root.tag != "robot":
         raise UrdfError(f"{where}: the root element is <{root.tag}>, expected <robot>")
     return root
 
 
-def _parse(source, base_dir, lock=None):
+def _parse(source, base_dir, lock=None, balance=False):
     """Links (by name, document order), joints (document order) and the root link.
 
     ``lock`` (URDF joint name -> value or None for 0) turns those joints into fixed ones at the
     value; the mimic joints are resolved to their (unlocked) leaders (:func:`_resolve`).
+    ``balance`` repairs inertias that break the triangle inequality (:func:`_triangle`).
     """
     root = _read(source, base_dir)
     links = {}
     for el in root.findall("link"):
-        link = _parse_link(el)
+        link = _parse_link(el, balance)
         if link.name in links:
             raise UrdfError(f'URDF <link name="{link.name}">: duplicate link name')
         links[link.name] = link
@@ -568,9 +602,9 @@ def _is_identity(R) -> bool:
     return bool(np.array_equal(R, np.eye(3)))
 
 
-def _prepare(source, parent, origin, rpy, prefix, base_dir, lock=None):
+def _prepare(source, parent, origin, rpy, prefix, base_dir, lock=None, balance=False):
     origin, rpy = _check_mount(parent, origin, rpy, prefix)
-    links, joints, root = _parse(source, base_dir, lock)
+    links, joints, root = _parse(source, base_dir, lock, balance)
     moving, frames = _walk(links, joints, root, parent, rpy_matrix(rpy))
     return origin, links, moving, frames
 
@@ -655,7 +689,7 @@ class UrdfImport:
 
 
 def import_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
-                base_dir=None, lock=None, parameters=None) -> UrdfImport:
+                base_dir=None, lock=None, parameters=None, balance_inertia=False) -> UrdfImport:
     """Import a URDF arm: joints, bodies, the link parameters and the link frames.
 
     Parameters
@@ -673,6 +707,10 @@ def import_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
         ``<prefix><link>_ixx|iyy|izz|ixy|ixz|iyz`` [kg m^2] (about the COM, URDF link frame
         axes), with the URDF values as defaults; a link without ``<inertial>`` (a payload on a
         tool frame) defaults to zero.
+    balance_inertia : bool, optional
+        Repair a link inertia whose principal moments ``A <= B <= C`` break the triangle
+        inequality ``A + B >= C`` (beyond :data:`TRIANGLE_RTOL`): raise ``A`` and ``B``
+        equally until ``A + B = C``, principal axes kept.  Default: refuse it.
 
     Returns
     -------
@@ -684,7 +722,8 @@ def import_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
         As :func:`load_urdf`; also for a bad ``lock`` (unknown or fixed joint, a value outside
         the URDF range, a follower locked without its leader) or ``parameters`` entry.
     """
-    origin, links, moving, frames = _prepare(source, parent, origin, rpy, prefix, base_dir, lock)
+    origin, links, moving, frames = _prepare(source, parent, origin, rpy, prefix, base_dir, lock,
+                                             balance_inertia)
     param_fields = _check_parameters(parameters, links, prefix)
     joints = []
     for (j, axis, p, R, jparent, root_level) in moving:
@@ -758,7 +797,7 @@ def _inertia_terms(R, a: int, b: int, stem: str) -> list:
 
 
 def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
-              base_dir=None, lock=None):
+              base_dir=None, lock=None, balance_inertia=False):
     """Import a URDF arm as smic joint and body dicts, mounted on a frame of the description.
 
     Parameters
@@ -779,6 +818,8 @@ def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), pr
         Directory a relative ``source`` path is resolved against (the TOML file's directory).
     lock : dict, optional
         Joints to fix, as for :func:`import_urdf`.
+    balance_inertia : bool, optional
+        Repair inertias that break the triangle inequality, as for :func:`import_urdf`.
 
     Returns
     -------
@@ -803,12 +844,12 @@ def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), pr
         message names the URDF element and attribute (or the ``arms.`` field) and the value.
     """
     imp = import_urdf(source, parent=parent, origin=origin, rpy=rpy, prefix=prefix,
-                      base_dir=base_dir, lock=lock)
+                      base_dir=base_dir, lock=lock, balance_inertia=balance_inertia)
     return imp.joints, imp.bodies
 
 
 def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
-                base_dir=None, lock=None):
+                base_dir=None, lock=None, balance_inertia=False):
     """Where every URDF link frame sits in the smic joint frames of :func:`load_urdf`.
 
     A point ``x`` given in link ``L``'s URDF frame is ``origin + rotation @ x`` in the smic
@@ -816,7 +857,7 @@ def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
 
     Parameters
     ----------
-    source, parent, origin, rpy, prefix, base_dir, lock
+    source, parent, origin, rpy, prefix, base_dir, lock, balance_inertia
         As for :func:`load_urdf` (the same mount gives the same frames).
 
     Returns
@@ -826,4 +867,4 @@ def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
         mount frame if the mount origin has them), "rotation": 3x3 nested list}}``.
     """
     return import_urdf(source, parent=parent, origin=origin, rpy=rpy, prefix=prefix,
-                       base_dir=base_dir, lock=lock).frames
+                       base_dir=base_dir, lock=lock, balance_inertia=balance_inertia).frames

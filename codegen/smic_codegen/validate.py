@@ -169,7 +169,7 @@ class _Validator:
 
     def _top(self):
         s = self.s
-        if not isinstance(s.name, str) or not _MODEL_NAME.match(s.name) \
+        if not isinstance(s.name, str) or not _MODEL_NAME.fullmatch(s.name) \
                 or len(s.name) > _MAX_MODEL_NAME:
             fail("name", s.name, f"expected [a-z][a-z0-9_]* with at most {_MAX_MODEL_NAME} "
                                   "characters (the C symbol prefix smic_<name>_)")
@@ -355,6 +355,8 @@ class _Validator:
             self._vector(f"{path}.origin", a.origin, 3)
             self._numbers(f"{path}.rpy", a.rpy, 3)
             self._type(f"{path}.prefix", a.prefix, str, "a string")
+            if a.balance_inertia is not None:
+                self._type(f"{path}.balance_inertia", a.balance_inertia, bool, "true or false")
             if a.prefix and not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", a.prefix):
                 fail(f"{path}.prefix", a.prefix, "expected identifier characters")
             if not isinstance(a.lock, Table):

@@ -461,6 +461,90 @@ def test_bad_mount_is_rejected(kwargs, fragment):
     assert fragment in str(exc.value)
 
 
+def _thin_link(ixx, iyy, izz, rpy="0 0 0"):
+    """A link whose inertia (about its COM, rotated by ``rpy``) is diag(ixx, iyy, izz)."""
+    return (f'<link name="b"><inertial><origin rpy="{rpy}"/><mass value="1"/><inertia '
+            f'ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial></link>')
+
+
+def test_triangle_inequality_is_checked():
+    # positive definite, but no rigid body has 0.01 + 0.01 < 0.05 (imported before issue 22)
+    bad = _robot(A, _thin_link(0.01, 0.01, 0.05), _joint("ab", "a", "b"))
+    with pytest.raises(UrdfError) as exc:
+        load_urdf(bad, parent="y_b")
+    msg = str(exc.value)
+    assert 'link "b" <inertial>' in msg and "triangle inequality" in msg
+    assert "balance_inertia = true" in msg
+    # a lamina has A + B = C; printed with 4 digits it may fall short by rounding: accepted
+    load_urdf(_robot(A, _thin_link(0.01, 0.02, 0.030002), _joint("ab", "a", "b")), parent="y_b")
+
+
+def test_balance_inertia_raises_the_two_smaller_moments():
+    from smic_codegen.urdf import TRIANGLE_RTOL
+
+    bad = _robot(A, _thin_link(0.01, 0.02, 0.05, rpy="0.3 -0.2 0.7"), _joint("ab", "a", "b"))
+    _, bodies = load_urdf(bad, parent="y_b", balance_inertia=True)
+    I = np.array(bodies[-1]["inertia"])
+    R = rpy_matrix((0.3, -0.2, 0.7))
+    # principal axes kept, A and B raised by (0.05 - 0.01 - 0.02) / 2 each
+    np.testing.assert_allclose(R.T @ I @ R, np.diag([0.02, 0.03, 0.05]), atol=1e-15)
+    good = _robot(A, _thin_link(0.01, 0.02, 0.03 * (1 + TRIANGLE_RTOL / 2)),
+                  _joint("ab", "a", "b"))
+    assert load_urdf(good, parent="y_b", balance_inertia=True) == load_urdf(good, parent="y_b")
+
+
+def test_balance_inertia_in_a_description():
+    from smic_codegen.spec import ModelSpec, SpecError
+
+    bad = _robot(A, _thin_link(0.01, 0.01, 0.05), _joint("ab", "a", "b"))
+    d = {"name": "tri", "joints": [{"name": "y_b", "type": "prismatic", "axis": "z"}],
+         "bodies": [{"joint": "y_b", "mass": 1.0, "inertia": [0.1, 0.1, 0.1]}],
+         "flexible": {"coordinates": ["y_b"], "springs": [{"coordinate": "y_b",
+                                                            "stiffness": [100.0]}]},
+         "arms": [{"urdf_text": bad, "parent": "y_b"}],
+         "end_effector": {"joint": "ab", "point": [0.1, 0, 0], "axes": ["x"]},
+         "task": [{"name": "x_e", "expr": "ee.x"}]}
+    with pytest.raises(SpecError, match=r'arms\[0\]: URDF link "b" .*triangle inequality'):
+        ModelSpec.from_dict(d)
+    d["arms"][0]["balance_inertia"] = "yes"
+    with pytest.raises(SpecError, match=r"arms\[0\]\.balance_inertia = 'yes': expected true"):
+        ModelSpec.from_dict(d)
+    d["arms"][0]["balance_inertia"] = True
+    spec = ModelSpec.from_dict(d)
+    assert ModelSpec.from_toml(spec.to_toml()) == spec
+    assert np.allclose(np.diag(spec.all_bodies[-1].inertia), [0.025, 0.025, 0.05])
+    del d["arms"][0]["balance_inertia"]  # left out: the description's dict has no such key
+    d["arms"][0]["urdf_text"] = _robot(A, _thin_link(0.02, 0.03, 0.05), _joint("ab", "a", "b"))
+    assert "balance_inertia" not in ModelSpec.from_dict(d).to_dict()["arms"][0]
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "utf-16-le", "utf-8-sig"])
+def test_urdf_files_in_other_encodings(tmp_path, encoding):
+    # the XML parser reads the byte-order mark / encoding (a UTF-16 file gave "ValueError:
+    # embedded null byte" or a UnicodeDecodeError before issue 22)
+    text = (DATA / "planar3.urdf").read_text()
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(text.encode(encoding))
+    want = load_urdf(DATA / "planar3.urdf", parent="world")
+    assert load_urdf(path, parent="world") == want
+    assert load_urdf(path.read_bytes(), parent="world") == want
+
+
+@pytest.mark.parametrize("data", [
+    (DATA / "planar3.urdf").read_text().replace("planar3", "plan\xe9r3").encode("latin-1"),
+    b"\x00\x01\x02 not XML at all", b"\x89PNG\r\n\x1a\n\x00\x00",
+    b'<?xml version="1.0" encoding="no-such-codec"?><robot/>',
+])
+def test_undecodable_urdf_file_is_a_clear_error(tmp_path, data):
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(data)
+    for source in (path, data):
+        with pytest.raises(UrdfError) as exc:
+            load_urdf(source, parent="world")
+        where = "arm.urdf" if source is path else "URDF text"
+        assert where in str(exc.value) and ("XML" in str(exc.value))
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(UrdfError, match="cannot read .*nope.urdf"):
         load_urdf("nope.urdf", parent="world", base_dir=tmp_path)

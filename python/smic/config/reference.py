@@ -82,7 +82,7 @@ def attribute_docs(cls) -> dict[str, tuple[str, str]]:
             out[n] = (typ, " ".join(desc).strip())
 
     for line in m.group(1).splitlines():
-        head = re.match(r"^([A-Za-z_][\w, ]*?) : (.*)$", line)
+        head = re.fullmatch(r"^([A-Za-z_][\w, ]*?) : (.*)$", line)
         if head and not line.startswith(" "):
             flush()
             names = [n.strip() for n in head.group(1).split(",")]
