@@ -157,7 +157,7 @@ def control_law(terms: ModelTerms, S, qv, vv, Zc, Is, f_env, Qc, nominal: bool) 
     # damped least squares (24) on the primary rows: J# v = J^T (J J^T + k_m I)^-1 v;
     # demoted rows have zero Jacobian rows and get a unit diagonal so the solve stays SPD
     JJt = ca.mtimes(Jp, Jp.T) + C["k_m"] * ca.SX.eye(m) + ca.diag(w_sec)
-    Thdd = -ca.mtimes(Jp.T, ldl_solve(JJt, w_pri * (L + jd)))
+    Thdd = -ca.mtimes(Jp.T, ldl_solve(unreachable_rows_unit(JJt), w_pri * (L + jd)))
     # null space of the primary task: P = I - J+ J (exact pseudo-inverse).  It carries the
     # demoted rows' tracking (their own impedance gains) and the damping K_N of the
     # self-motion [D-3]; evaluated only where a null space exists (if_else selects, so a
@@ -165,7 +165,8 @@ def control_law(terms: ModelTerms, S, qv, vv, Zc, Is, f_env, Qc, nominal: bool) 
     a_sec = w_sec * (xddd - ca.mtimes(C["Mm_inv_Bm"], ed) - ca.mtimes(C["Mm_inv_Km"], e) - jd)
     nu = ca.mtimes(Jk.T, a_sec) - C["K_N"] * Thd
     # (I - J+ J) nu as a vector solve (no projector matrix)
-    Pnu = nu - ca.mtimes(Jp.T, ldl_solve(ca.mtimes(Jp, Jp.T) + ca.diag(w_sec),
+    Pnu = nu - ca.mtimes(Jp.T, ldl_solve(unreachable_rows_unit(ca.mtimes(Jp, Jp.T)
+                                                               + ca.diag(w_sec)),
                                            ca.mtimes(Jp, nu)))
     if ns > m:
         Thdd = Thdd + Pnu
@@ -186,6 +187,21 @@ def control_law(terms: ModelTerms, S, qv, vv, Zc, Is, f_env, Qc, nominal: bool) 
     # twins output it, so the stage functions do not compute it)
     sigma = sigma_min_primary(Jk, w_sec)
     return dict(tau=tau, s=s, e=e, ed=ed, Zc_dot=Zc_dot, Is_dot=s, xd=xd, sigma_min=sigma)
+
+
+def unreachable_rows_unit(A: ca.SX) -> ca.SX:
+    """``A`` (a positive semi-definite ``J J^T + ...``) with a unit diagonal entry where its
+    diagonal is exactly zero.
+
+    A zero diagonal entry of a PSD matrix has a zero row and column: a task row whose Jacobian
+    row is zero (a straight arm's radial row, with ``k_m = 0``), a direction no joint motion
+    reaches.  The unit entry makes the solve regular there and leaves the other rows' solution
+    as it is, and ``J^T x`` gets nothing from the zero row: the law holds that row's pose
+    instead of dividing by zero.  Everywhere else the entry gains ``+ 0.0``, bit for bit the
+    value it had.
+    """
+    n = A.shape[0]
+    return A + ca.diag(ca.vertcat(*[A[i, i] == 0 for i in range(n)]))
 
 
 def initial_compensator_state(C, ctl: dict):
