@@ -72,6 +72,28 @@ def provenance(model, cfg) -> dict:
     }
 
 
+#: a smallest singular value of the task Jacobian at most this is a singular pose (the law's
+#: least squares divide by sigma^2 + k_m)
+_SINGULAR_SIGMA = 1e-6
+
+
+def _failure_hint(names, out, cfg) -> str:
+    """What may help after a non-finite or diverging state: at a singular task Jacobian (the
+    recorded ``jac.sigma_min`` of the last good sample) no sim.dt does."""
+    sigma = None
+    if "jac.sigma_min" in names and len(out["data"]):
+        sigma = float(out["data"][-1][names.index("jac.sigma_min")])
+    if sigma is None or not sigma <= _SINGULAR_SIGMA:
+        return "A smaller sim.dt or softer gains may help."
+    k_m = cfg.controller.k_m
+    damp = ("set controller.k_m > 0 (damped least squares, e.g. 1e-4)" if k_m == 0 else
+            f"raise controller.k_m (now {k_m:g})")
+    return (f"The task Jacobian is singular there (jac.sigma_min = {sigma:.3g} at the last good "
+            f"sample): the law's least squares divide by sigma^2 + controller.k_m = "
+            f"{sigma * sigma + k_m:.3g}, which no sim.dt helps. Start away from the singular "
+            f"pose (sim.q0, e.g. a bent elbow; the reference too), or {damp}.")
+
+
 class SimResult:
     """The result of one run.
 
@@ -158,7 +180,7 @@ class SimResult:
                        f"(sim.limits = 'stop'); {kept} Change the reference or the gains, "
                        "or set sim.limits = 'warn' to let the run go on.")
             else:
-                msg = f"{where}; {kept} A smaller sim.dt or softer gains may help."
+                msg = f"{where}; {kept} {_failure_hint(names, out, cfg)}"
         meta = dict(meta, smic_version=__version__)
         return cls(out["time"], out["data"], names, model.channel_units, ok, out["status_name"],
                    msg, cfg, meta, fail)
