@@ -298,7 +298,7 @@ class _Validator:
                       f"not a joint of the base or of [[joints]]{suggest(a.parent, mount_frames)}"
                       f"; allowed: {', '.join(str(m) for m in mount_frames)}")
         for k, (path, j) in enumerate(entries):
-            self._later = set(all_names[k + 1:])
+            self._later = {n for n in all_names[k + 1:] if isinstance(n, str)}  # bad: later
             self._joint(path, j, previous, names)
         self._mimics(entries, names)
         return [j for _, j in entries], {j.name: p for p, j in entries}
