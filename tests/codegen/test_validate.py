@@ -85,6 +85,7 @@ BAD = [
     (_set("joints.1.name", "x"), ["joints[1].name = 'x'", "duplicate joint", "joints[0]"]),
     (_set("joints.1.name", "k"), ["joints[1].name = 'k'", "a parameter has this name"]),
     (_set("joints.1.name", "world"), ["joints[1].name = 'world'", "reserved"]),
+    (_set("joints.2.name", ["x"]), ["joints[2].name = ['x']", "identifier"]),  # TypeError once
     (_set("joints.3.origin", ["L1", 0]), ["joints[3].origin", "expected 3 numbers"]),
     (_set("joints.3.origin", ["L1 +", 0, 0]), ["joints[3].origin[0] = 'L1 +'",
                                                "not an expression"]),
