@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import html
 import math
 import os
 import signal
@@ -207,32 +208,46 @@ _URDF_NUMBERS = ["0", "1", "-1", "0.5", "1e-3", "nan", "inf", "-inf", "1e400", "
 
 
 def _urdf(draw) -> str:
-    """A two- or three-link arm with fuzzed attributes and structure."""
-    num = st.one_of(st.sampled_from(_URDF_NUMBERS), st.floats().map(repr), st.text(max_size=6))
-    name = st.one_of(st.sampled_from(["a", "b", "c", "j1", "j2", ""]), st.text(max_size=5))
-    links = []
-    for ln in draw(st.lists(name, min_size=1, max_size=4)):
-        inertial = ""
-        if draw(st.booleans()):
-            ii = {k: draw(num) if draw(st.integers(0, 3)) == 0 else d for k, d in (
-                ("ixx", "0.01"), ("ixy", "0"), ("ixz", "0"), ("iyy", "0.02"), ("iyz", "0"),
-                ("izz", "0.025"))}
-            attrs = " ".join(f'{k}="{v}"' for k, v in ii.items() if draw(st.integers(0, 9)))
-            inertial = (f'<inertial><origin xyz="{draw(num)}" rpy="0 0 0"/>'
-                        f'<mass value="{draw(num)}"/><inertia {attrs}/></inertial>')
-        links.append(f'<link name="{ln}">{inertial}</link>')
-    joints = []
-    for _ in range(draw(st.integers(0, 3))):
-        jt = draw(st.sampled_from(["revolute", "continuous", "prismatic", "fixed", "floating",
-                                   "planar", "ball", ""]))
-        extra = draw(st.sampled_from(["", '<limit lower="-1" upper="1" effort="1" velocity="1"/>',
-                                      '<mimic joint="j1" multiplier="2"/>',
-                                      f'<limit lower="{draw(num)}" upper="{draw(num)}"/>']))
-        joints.append(f'<joint name="{draw(name)}" type="{jt}"><parent link="{draw(name)}"/>'
-                      f'<child link="{draw(name)}"/><origin xyz="{draw(num)}" rpy="{draw(num)}"/>'
-                      f'<axis xyz="{draw(num)}"/>{extra}</joint>')
-    body = links + joints
-    return "<robot name='r'>" + "".join(draw(st.permutations(body))) + "</robot>"
+    """A valid three-link arm, its attributes fuzzed at a drawn rate (none, 1/30, 1/8, 1/3),
+    elements dropped, duplicated or reordered."""
+    text = st.text(st.characters(min_codepoint=32, max_codepoint=0x2FF), max_size=6)
+    num = st.one_of(st.sampled_from(_URDF_NUMBERS), st.floats().map(repr), text)
+    rate = draw(st.sampled_from([0, 30, 8, 3]))
+
+    def chance() -> bool:  # about 1/rate (the simplest example, False, first: no fuzz)
+        return rate > 0 and draw(st.sampled_from([False] * (rate - 1) + [True]))
+
+    def val(default, strategy=num):
+        if not chance():
+            return default
+        v = draw(strategy)
+        return html.escape(v, quote=True) if isinstance(v, str) else v  # well-formed XML
+
+    name = st.one_of(st.sampled_from(["a", "b", "c", "j1", "j2", ""]), text)
+    body = []
+    for ln, inertia in (("a", "0.01 0.02 0.025"), ("b", "0.001 0.03 0.031"),
+                        ("c", "0.01 0.01 0.05")):  # c breaks the triangle inequality
+        ixx, iyy, izz = inertia.split()
+        attrs = {"ixx": ixx, "ixy": "0", "ixz": "0", "iyy": iyy, "iyz": "0", "izz": izz}
+        attrs = " ".join(f'{k}="{val(v)}"' for k, v in attrs.items() if not chance())
+        inertial = (f'<inertial><origin xyz="{val("0.1 0 0")}" rpy="{val("0 0 0")}"/>'
+                    f'<mass value="{val("1.5")}"/><inertia {attrs}/></inertial>')
+        body.append(f'<link name="{val(ln, name)}">{inertial if val(True, st.booleans()) else ""}'
+                    "</link>")
+    types = st.sampled_from(["revolute", "continuous", "prismatic", "fixed", "floating",
+                             "planar", "ball", ""])
+    for jn, parent, child in (("j1", "a", "b"), ("j2", "b", "c")):
+        extra = val('<limit lower="-1" upper="1" effort="1" velocity="1"/>', st.sampled_from([
+            "", '<mimic joint="j1" multiplier="2"/>', '<mimic joint="j2"/>',
+            f'<limit lower="{draw(num)}" upper="{draw(num)}"/>']))
+        body.append(f'<joint name="{val(jn, name)}" type="{val("revolute", types)}">'
+                    f'<parent link="{val(parent, name)}"/><child link="{val(child, name)}"/>'
+                    f'<origin xyz="{val("0.5 0 0")}" rpy="{val("0 0 0.3")}"/>'
+                    f'<axis xyz="{val("0 0 1")}"/>{extra}</joint>')
+    kept = [e for e in body if not chance()]
+    if chance():
+        kept = draw(st.permutations(kept + draw(st.lists(st.sampled_from(body), max_size=2))))
+    return "<robot name='r'>" + "".join(kept) + "</robot>"
 
 
 @st.composite
