@@ -56,6 +56,7 @@ BAD = [
     # top level
     (_set("name", "Model-1"), ["name = 'Model-1'", "[a-z][a-z0-9_]*"]),
     (_set("name", "m" * 41), ["at most 40"]),
+    (_set("name", "tiny\n"), ["name = 'tiny\\n'", "[a-z][a-z0-9_]*"]),  # re.match + $ took it
     (_set("nmae", "x"), ["nmae: unknown key", "did you mean 'name'"]),
     (_set("emit_coriolis_matrix", "yes"), ["emit_coriolis_matrix = 'yes'", "true or false"]),
     (_set("gravity", [0, "-gg", 0]), ["gravity[1] = '-gg'", "unknown name 'gg'",
