@@ -51,6 +51,10 @@ class Hang(Exception):
 @contextlib.contextmanager
 def time_guard(seconds: float = GUARD_SECONDS):
     """Raise :class:`Hang` in the main thread if the block runs longer than ``seconds``."""
+    if not hasattr(signal, "setitimer"):  # not on Windows: no guard there
+        yield
+        return
+
     def on_alarm(signum, frame):
         raise Hang(f"no answer within {seconds} s")
 
