@@ -298,3 +298,15 @@ def test_deep_config_is_a_config_error(tmp_path, text):
     p.write_text(text)
     with pytest.raises(smic.ConfigError, match="nested more than 32 levels"):
         smic.load_config(p)
+
+
+def test_deep_sweep_file_and_set_value(tmp_path):
+    from smic.cli import _parse_value
+    from smic.sweep.io import load_sweep
+
+    p = tmp_path / "sweep.toml"
+    p.write_text('scenario = "model1-wall"\n[sweep.grid]\n"sim.dt" = ' + "[" * 2000 + "]" * 2000)
+    with pytest.raises(smic.ConfigError, match="nested more than 32 levels"):
+        load_sweep(p)
+    # a --set value tomllib cannot parse stays a string (the config check then names it)
+    assert _parse_value("[" * 2000) == "[" * 2000
