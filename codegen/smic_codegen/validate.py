@@ -27,8 +27,9 @@ __all__ = ["validate_spec", "RESERVED"]
 
 #: names no parameter or joint may take (frame name, end-effector prefix, functions)
 RESERVED = ("world", "ee") + FUNCTIONS
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_MODEL_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+#: an identifier, checked with fullmatch (the "$" of re.match accepts a trailing newline)
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_MODEL_NAME = re.compile(r"[a-z][a-z0-9_]*")
 _MAX_MODEL_NAME = 40
 #: tolerance of the orthonormality check of a numeric rotation matrix
 _ROT_TOL = 1e-9
@@ -88,7 +89,7 @@ class _Validator:
 
     @staticmethod
     def _ident(path, v, what="a name"):
-        if not isinstance(v, str) or not _IDENT.match(v) or keyword.iskeyword(v):
+        if not isinstance(v, str) or not _IDENT.fullmatch(v) or keyword.iskeyword(v):
             fail(path, v, f"expected {what}: an identifier [A-Za-z_][A-Za-z0-9_]* that is not a "
                            "Python keyword")
         if v in RESERVED:
@@ -357,7 +358,7 @@ class _Validator:
             self._type(f"{path}.prefix", a.prefix, str, "a string")
             if a.balance_inertia is not None:
                 self._type(f"{path}.balance_inertia", a.balance_inertia, bool, "true or false")
-            if a.prefix and not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", a.prefix):
+            if a.prefix and not _IDENT.fullmatch(a.prefix):
                 fail(f"{path}.prefix", a.prefix, "expected identifier characters")
             if not isinstance(a.lock, Table):
                 fail(f"{path}.lock", a.lock, "expected a list of URDF joint names (locked at 0) "

@@ -13,7 +13,7 @@ from ._version import __version__
 from .compile import CompileError, cache_dir, cache_entries, clear_cache, compile_model
 from .config import Config, to_toml
 from .documents import load_config
-from .exceptions import ConfigError, LimitWarning, SimulationError, SmicError
+from .exceptions import ConfigError, LimitWarning, SettingWarning, SimulationError, SmicError
 from .models import Model, get_model, list_models
 from .result import SimResult
 from .scenarios import list_scenarios, scenario
@@ -21,8 +21,11 @@ from .simulate import prepare, simulate
 from .stability import StabilityWarning
 from .sweep import sweep  # noqa: E402  (needs pandas only when called)
 from .design import DesignWarning, design  # smic.design(cfg) -> (cfg, report), as documented
+from .linearize import linearize
 from .analysis import analyze
 from .export import export_controller
+from ._fileio import verify_output
+from .exceptions import OutputError
 
 def __getattr__(name):
     # the description classes live with the code generator (no CasADi needed to import them)
@@ -35,8 +38,9 @@ def __getattr__(name):
 
 __all__ = [
     "CompileError", "LimitWarning", "ModelSpec", "analyze", "cache_dir", "cache_entries", "clear_cache", "compile_model",
-    "Config", "ConfigError", "Model", "SimResult", "SimulationError", "SmicError",
-    "StabilityWarning", "DesignWarning", "design",
+    "Config", "ConfigError", "Model", "SettingWarning", "SimResult", "SimulationError", "SmicError",
+    "StabilityWarning", "DesignWarning", "design", "linearize",
     "get_model", "list_models", "list_scenarios", "load_config", "prepare", "scenario",
     "simulate", "sweep", "to_toml", "export_controller", "__version__",
+    "OutputError", "verify_output",
 ]

@@ -86,6 +86,17 @@ def test_sweep_equals_analyze_model1(name):
     assert py["deflection_peak.y"] > 0 and py["control_effort"] > 0
 
 
+def test_sweep_of_the_desired_force_equals_analyze():
+    """A swept ``task.F_d`` is the F_d each point's force metrics are measured against (the
+    analysis reads it from the point's config, not the base's)."""
+    cfg = smic.scenario("model1-wall").replace({"sim.t_final": 5.0})
+    with pytest.warns(smic.SettingWarning, match="the force will settle near"):
+        _, (lo, hi) = _compare_sweep_with_analyze(cfg, [{"task.F_d": [1.5, 0.0, 0.0]},
+                                                        {"task.F_d": [3.0, 0.0, 0.0]}])
+    # the reference stops 2.25 N deep either way: the force errors differ by ~ the F_d change
+    assert hi["F_error"] - lo["F_error"] == pytest.approx(-1.5, abs=0.5)
+
+
 def test_sweep_equals_analyze_model2():
     cfg = smic.scenario("model2-wall")
     model = smic.get_model(cfg.model)
@@ -151,6 +162,7 @@ T = 3.0             # s
 T_C = 1.0           # contact
 A = 1e-3            # m, deflection amplitude after contact (band 1.5e-4 m)
 L = 1.0             # s, its linear decay
+F_LOW = 0.99        # the settled force / F_d
 
 
 #: the signals of _synthetic by (prefix.member) -> channel role of Model.channel
@@ -180,6 +192,8 @@ def _synthetic(mutate=None):
     f = np.where(t < T_C - 1e-12, 0.0, np.where(t < 1.5, F_d * (1.5 - (t - T_C)), F_d))
     dip = (t >= 1.7 - 1e-12) & (t < 1.9 - 1e-12)
     f[dip] = 0.0
+    # settled 1 % short of F_d (inside the 2 % band) over the whole tail: F_error < 0, a sign
+    f[t >= 1.95 - 1e-12] = F_LOW * F_d
     # deflection: 2A sin before contact (ignored: t0 = t_c), -A (1 - (t - t_c) / L) after
     d = np.where(t < T_C - 1e-12, 2 * A * np.sin(7 * t),
                  -A * np.clip(1 - (t - T_C) / L, 0.0, None))
@@ -203,7 +217,7 @@ def _synthetic(mutate=None):
     b = cfg.analysis.deflection_band["y"]
     expected = {
         "t_contact": T_C,
-        "F_final": F_d, "F_error": 0.0, "F_peak": 1.5 * F_d,
+        "F_final": F_LOW * F_d, "F_error": (F_LOW - 1) * F_d, "F_peak": 1.5 * F_d,
         # the dip ends between its last sample (g = 0.95 F_d) and 1.9 s (g = -0.05 F_d)
         "F_settling_time": (1.9 - H + H * 0.95) - T_C,
         "contact_lost_time": int(np.count_nonzero(dip)) * H,
