@@ -299,7 +299,7 @@ class _Validator:
                       f"not a joint of the base or of [[joints]]{suggest(a.parent, mount_frames)}"
                       f"; allowed: {', '.join(str(m) for m in mount_frames)}")
         for k, (path, j) in enumerate(entries):
-            self._later = set(all_names[k + 1:])
+            self._later = {n for n in all_names[k + 1:] if isinstance(n, str)}  # bad: later
             self._joint(path, j, previous, names)
         self._mimics(entries, names)
         return [j for _, j in entries], {j.name: p for p, j in entries}
@@ -356,6 +356,8 @@ class _Validator:
             self._vector(f"{path}.origin", a.origin, 3)
             self._numbers(f"{path}.rpy", a.rpy, 3)
             self._type(f"{path}.prefix", a.prefix, str, "a string")
+            if a.balance_inertia is not None:
+                self._type(f"{path}.balance_inertia", a.balance_inertia, bool, "true or false")
             if a.prefix and not _IDENT.fullmatch(a.prefix):
                 fail(f"{path}.prefix", a.prefix, "expected identifier characters")
             if not isinstance(a.lock, Table):

@@ -56,6 +56,7 @@ BAD = [
     # top level
     (_set("name", "Model-1"), ["name = 'Model-1'", "[a-z][a-z0-9_]*"]),
     (_set("name", "m" * 41), ["at most 40"]),
+    (_set("name", "tiny\n"), ["name = 'tiny\\n'", "[a-z][a-z0-9_]*"]),  # re.match + $ took it
     (_set("nmae", "x"), ["nmae: unknown key", "did you mean 'name'"]),
     (_set("emit_coriolis_matrix", "yes"), ["emit_coriolis_matrix = 'yes'", "true or false"]),
     (_set("gravity", [0, "-gg", 0]), ["gravity[1] = '-gg'", "unknown name 'gg'",
@@ -85,6 +86,7 @@ BAD = [
     (_set("joints.1.name", "x"), ["joints[1].name = 'x'", "duplicate joint", "joints[0]"]),
     (_set("joints.1.name", "k"), ["joints[1].name = 'k'", "a parameter has this name"]),
     (_set("joints.1.name", "world"), ["joints[1].name = 'world'", "reserved"]),
+    (_set("joints.2.name", ["x"]), ["joints[2].name = ['x']", "identifier"]),  # TypeError once
     (_set("joints.3.origin", ["L1", 0]), ["joints[3].origin", "expected 3 numbers"]),
     (_set("joints.3.origin", ["L1 +", 0, 0]), ["joints[3].origin[0] = 'L1 +'",
                                                "not an expression"]),
@@ -112,6 +114,15 @@ BAD = [
     (_set("bodies.2.inertia", [1, 1, 1, 2, 0, 0]), ["bodies[2].inertia",
                                                     "positive semi-definite"]),
     (_set("bodies.3.name", "link1"), ["bodies[3].name = 'link1'", "duplicate body name"]),
+    # constant parts evaluated at validation (issue 22): refused here, not at run time
+    (_set("bodies.2.mass", "m1/0"), ["bodies[2].mass = 'm1/0'", "divides by zero",
+                                     "every parameter value"]),
+    (_set("bodies.2.mass", "m1*(2 - 2)**-1"), ["bodies[2].mass", "0 to a negative power"]),
+    (_set("bodies.2.inertia", ["1e308*10", 1, 1]), ["bodies[2].inertia[0] = '1e308*10'",
+                                                    "not a finite number"]),
+    (_set("bodies.2.com", ["L1 + sqrt(-1)", 0, 0]), ["bodies[2].com[0]", "sqrt((-1))",
+                                                      "not defined"]),
+    (_set("bodies.2.mass", "9**9**9"), ["bodies[2].mass = '9**9**9'", "not a finite number"]),
     # flexible
     (_delete("flexible"), ["flexible: missing"]),
     (_set("flexible.coordinates", []), ["flexible.coordinates", "non-empty"]),
@@ -208,4 +219,25 @@ def test_flexible_base_coordinate_rejected():
     d = registry().MODELS["model2"].to_dict()
     d["flexible"]["suspension"]["heave"], d["flexible"]["suspension"]["pitch"] = "theta_b", "z_b"
     with pytest.raises(SpecError, match="must be a prismatic joint"):
+        ModelSpec.from_dict(d)
+
+
+@pytest.mark.parametrize("text", [
+    "name = 'deep'\ngravity = " + "[" * 600 + "]" * 600,
+    "name = 'deep'\ndoc = " + "{a = " * 600 + "1" + "}" * 600,
+    "name = 'deep'\ngravity = " + "[" * 40 + "]" * 40,  # parses, but deeper than the checks go
+])
+def test_deep_toml_is_a_spec_error(text):
+    # a RecursionError from tomllib (or from the readers) before issue 22
+    with pytest.raises(SpecError, match="nested more than 32 levels"):
+        ModelSpec.from_toml(text)
+
+
+def test_deep_dict_is_a_spec_error():
+    d = ModelSpec.from_toml(MODEL1_TOML).to_dict()
+    deep = [0.0]
+    for _ in range(5000):
+        deep = [deep]
+    d["gravity"] = deep
+    with pytest.raises(SpecError, match="nested more than 32 levels"):
         ModelSpec.from_dict(d)
