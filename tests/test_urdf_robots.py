@@ -232,15 +232,21 @@ def test_panda_fingers_following_match_pinocchio_mimic(rng):
     assert _check_dynamics(_Smic(spec), _pin_model(spec, mimic=True), rng) < TOL
 
 
-def test_a_wrong_mimic_map_fails_the_comparison(rng):
-    """The oracle sees the mimic map: the follower moving the other way is far off."""
+def _panda_with_finger_mimic(attributes: str):
+    """The published Panda with its finger's ``<mimic>`` given ``attributes``: (URDF text,
+    the spec that imports it with the fingers free)."""
     arm = _spec(PANDA).arms[0]
     text = Path(package_file(arm.package, arm.urdf)).read_text()
-    wrong = text.replace('<mimic joint="panda_finger_joint1"/>',
-                         '<mimic joint="panda_finger_joint1" multiplier="-1"/>')
-    assert wrong != text
-    spec = dataclasses.replace(_spec(PANDA), arms=(dataclasses.replace(
-        arm, urdf=None, package=None, urdf_text=wrong, lock={}),))
+    changed = text.replace('<mimic joint="panda_finger_joint1"/>',
+                           f'<mimic joint="panda_finger_joint1" {attributes}/>')
+    assert changed != text
+    return changed, dataclasses.replace(_spec(PANDA), arms=(dataclasses.replace(
+        arm, urdf=None, package=None, urdf_text=changed, lock={}),))
+
+
+def test_a_wrong_mimic_map_fails_the_comparison(rng):
+    """The oracle sees the mimic map: the follower moving the other way is far off."""
+    _, spec = _panda_with_finger_mimic('multiplier="-1"')
     assert _check_dynamics(_Smic(spec), _pin_model(_spec(PANDA, lock={}), mimic=True),
                            rng, 2) > 1e-4
 
@@ -248,13 +254,7 @@ def test_a_wrong_mimic_map_fails_the_comparison(rng):
 def test_a_mimic_offset_matches_pinocchio(rng):
     """``q_follower = multiplier q_leader + offset`` with an offset (the Panda's fingers have
     none): the finger moved 3 cm moves its COM, in smic as in Pinocchio's mimic joint."""
-    arm = _spec(PANDA).arms[0]
-    text = Path(package_file(arm.package, arm.urdf)).read_text()
-    shifted = text.replace('<mimic joint="panda_finger_joint1"/>',
-                           '<mimic joint="panda_finger_joint1" multiplier="1" offset="0.03"/>')
-    assert shifted != text
-    spec = dataclasses.replace(_spec(PANDA), arms=(dataclasses.replace(
-        arm, urdf=None, package=None, urdf_text=shifted, lock={}),))
+    shifted, spec = _panda_with_finger_mimic('multiplier="1" offset="0.03"')
     oracle = _pin_model(_spec(PANDA, lock={}), mimic=True, urdf_text=shifted)
     assert _check_dynamics(_Smic(spec), oracle, rng) < TOL
     # the offset is seen: the unshifted model is off against the shifted oracle
