@@ -16,11 +16,15 @@ What is read
   ``<transmission>``, ``<gazebo>`` and meshes are ignored.
 * Rejected with :class:`UrdfError` (a ``SpecError``, so a ``ValueError``):
   ``floating`` and ``planar`` joints (the base of a smic model is the description's flexible
-  coordinates / ``[base]``), ``<mimic>``, several root links, kinematic loops, references to
-  missing links, non-finite or malformed numbers, a zero axis, a negative mass, an inertia
-  that is not positive definite (an all-zero inertia, i.e. a point mass or a massless link, is
-  allowed) and one whose principal moments break the triangle inequality (``balance_inertia``
-  repairs those), a file that is not XML in a known encoding.
+  coordinates / ``[base]``), several root links, kinematic loops, references to missing links,
+  non-finite or malformed numbers, a zero axis, a negative mass, an inertia that is not
+  positive definite (an all-zero inertia, i.e. a point mass or a massless link, is allowed)
+  and one whose principal moments break the triangle inequality (``balance_inertia`` repairs
+  those), a file that is not XML in a known encoding.
+* Accepted as Pinocchio accepts them, with a :class:`UrdfWarning` naming the link or joint: an
+  inertia that is not positive definite but negligible against the robot's links (below
+  :data:`NEGLIGIBLE_INERTIA_RTOL` of the largest principal moment: a point mass), a ``<mimic>``
+  on a fixed joint (ignored).
 
 How URDF frames become smic joint frames
 ----------------------------------------
@@ -46,6 +50,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
@@ -53,8 +58,9 @@ import numpy as np
 
 from .errors import SpecError, suggest
 
-__all__ = ["UrdfError", "UrdfImport", "import_urdf", "link_frames", "load_urdf", "rpy_matrix",
-           "LIMIT_KEYS", "PARAMETER_FIELDS", "TRIANGLE_RTOL", "package_file"]
+__all__ = ["UrdfError", "UrdfImport", "UrdfWarning", "import_urdf", "link_frames", "load_urdf",
+           "rpy_matrix", "LIMIT_KEYS", "NEGLIGIBLE_INERTIA_RTOL", "PARAMETER_FIELDS",
+           "TRIANGLE_RTOL", "package_file"]
 
 
 class UrdfError(SpecError):
@@ -62,10 +68,20 @@ class UrdfError(SpecError):
     ``ValueError``)."""
 
 
+class UrdfWarning(UserWarning):
+    """A URDF value the importer repaired or ignored where Pinocchio accepts it as published
+    (one line naming the link or joint): a negligible inertia that is not positive definite,
+    a ``<mimic>`` on a fixed joint."""
+
+
 _AXIS_NAMES = ("x", "y", "z")
 _SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
 #: components of a normalised axis smaller than this are treated as zero (principal axis)
 _AXIS_SNAP = 1e-12
+#: an inertia that is not positive definite but whose principal moments are all below this
+#: fraction of the largest principal moment of the URDF's links is taken as a point mass (with a
+#: UrdfWarning): numerical dust, e.g. TIAGo's 1 mg antennas with moments of +-3.5e-8 kg m^2
+NEGLIGIBLE_INERTIA_RTOL = 1e-6
 #: principal moments A <= B <= C of a rigid body satisfy A + B >= C; a shortfall up to this
 #: fraction of C is accepted as the rounding of printed values (a rod or a lamina has equality)
 TRIANGLE_RTOL = 1e-4
@@ -102,6 +118,8 @@ class _Link:
     mass: float = 0.0
     com: np.ndarray = field(default_factory=lambda: np.zeros(3))
     inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))  # link frame, at COM
+    #: (eigenvalues, description) of an inertia that is not positive definite (_negligible)
+    not_definite: object = None
 
 
 @dataclass
@@ -199,15 +217,38 @@ def _parse_link(el, balance: bool = False) -> _Link:
     if np.any(I != 0.0):
         ev = np.linalg.eigvalsh(I)
         if ev[0] <= 1e-12 * max(ev[-1], 0.0) or ev[-1] <= 0.0:
-            raise UrdfError(
-                f"{_where(desc, 'inertia', 'ixx..izz')}: the inertia matrix is not positive "
-                f"definite (eigenvalues {ev.tolist()}); give a positive definite inertia about "
-                "the COM, or all zeros for a point mass / massless link")
-        I = _triangle(I, desc, balance)
+            link.not_definite = (ev, desc)  # judged against the whole robot (_negligible)
+        else:
+            I = _triangle(I, desc, balance)
     link.mass = float(mass)
     link.com = xyz
     link.inertia = R @ I @ R.T
     return link
+
+
+def _negligible(links: dict) -> None:
+    """Every link inertia that is not positive definite: a point mass (with a UrdfWarning) if
+    all its principal moments are below :data:`NEGLIGIBLE_INERTIA_RTOL` of the largest moment
+    of the robot's links, else a UrdfError."""
+    scale = max((float(np.linalg.eigvalsh(k.inertia)[-1]) for k in links.values()
+                 if k.not_definite is None), default=0.0)
+    for link in links.values():
+        if link.not_definite is None:
+            continue
+        ev, desc = link.not_definite
+        if scale > 0 and float(np.max(np.abs(ev))) <= NEGLIGIBLE_INERTIA_RTOL * scale:
+            warnings.warn(f"URDF link {link.name!r}: its inertia (principal moments "
+                          f"{[float(f'{e:.3g}') for e in ev]} kg m^2) is not positive definite "
+                          f"but negligible (below {NEGLIGIBLE_INERTIA_RTOL:g} of the robot's "
+                          f"largest, {scale:.3g} kg m^2): taken as a point mass of "
+                          f"{link.mass:g} kg", UrdfWarning, stacklevel=2)
+            link.inertia = np.zeros((3, 3))
+            link.not_definite = None
+            continue
+        raise UrdfError(
+            f"{_where(desc, 'inertia', 'ixx..izz')}: the inertia matrix is not positive "
+            f"definite (eigenvalues {ev.tolist()}); give a positive definite inertia about "
+            "the COM, or all zeros for a point mass / massless link")
 
 
 def _parse_joint(el, links) -> _Joint:
@@ -238,9 +279,10 @@ def _parse_joint(el, links) -> _Joint:
     axis = np.array([1.0, 0.0, 0.0])  # URDF default
     limits = _parse_limit(el, desc, continuous=jtype == "continuous")
     mimic = _parse_mimic(el, desc)
-    if mimic is not None and jtype == "fixed":
-        raise UrdfError(f"URDF {desc} <mimic>: a fixed joint has no coordinate to follow "
-                        f'joint "{mimic[0]}"')
+    if mimic is not None and jtype == "fixed":  # Pinocchio ignores it too (Talos' grippers)
+        warnings.warn(f"URDF {desc} <mimic joint=\"{mimic[0]}\">: ignored, a fixed joint has "
+                      "no coordinate to follow it", UrdfWarning, stacklevel=2)
+        mimic = None
     if jtype == "continuous":
         jtype = "revolute"
     if jtype != "fixed":
@@ -376,6 +418,7 @@ def _parse(source, base_dir, lock=None, balance=False):
         links[link.name] = link
     if not links:
         raise UrdfError("URDF <robot>: no <link> elements")
+    _negligible(links)
     joints, names, parent_of = [], set(), {}
     for el in root.findall("joint"):
         j = _parse_joint(el, links)

@@ -629,3 +629,54 @@ def test_lock_of_a_leader_locks_its_follower_at_the_mimic_value():
                                rtol=0, atol=1e-15)
     np.testing.assert_allclose(frames["b"]["rotation"], rpy_matrix((0, 0, 0.3)), rtol=0,
                                atol=1e-15)
+
+
+# --- tolerant where Pinocchio is: negligible indefinite inertias, <mimic> on a fixed joint -------
+
+def test_a_negligible_indefinite_inertia_is_a_point_mass_with_a_warning():
+    from smic_codegen.urdf import UrdfWarning
+
+    dust = ("-3.5e-8", "0", "0", "3.5e-8", "0", "9e-8")  # TIAGo's antennas: +-3.5e-8 kg m^2
+    text = _robot(A, B, _inertial_link("c", mass="1e-6", inertia=dust),
+                  _joint("ab", "a", "b"), _joint("bc", "b", "c", "fixed"))
+    with pytest.warns(UrdfWarning, match=r"URDF link 'c': its inertia .* not positive definite "
+                                         r"but negligible .*: taken as a point mass of 1e-06 kg"):
+        joints, bodies = load_urdf(text, parent="world")
+    point = _robot(A, B, _inertial_link("c", mass="1e-6", inertia=("0",) * 6),
+                   _joint("ab", "a", "b"), _joint("bc", "b", "c", "fixed"))
+    assert (joints, bodies) == load_urdf(point, parent="world")
+    # the same inertia on a robot of the same scale is no dust: still refused
+    small = _robot(_inertial_link("a", inertia=("1e-7", "0", "0", "1e-7", "0", "1e-7")),
+                   _inertial_link("c", mass="1e-6", inertia=dust), _joint("ac", "a", "c"))
+    with pytest.raises(UrdfError, match='link "c" .*not positive definite'):
+        load_urdf(small, parent="world")
+
+
+def test_a_mimic_on_a_fixed_joint_is_ignored_with_a_warning():
+    from smic_codegen.urdf import UrdfWarning
+
+    parts = (A, B, C, _joint("ab", "a", "b"))
+    tagged = _robot(*parts, _joint("bc", "b", "c", "fixed", inner='<mimic joint="ab"/>'))
+    with pytest.warns(UrdfWarning, match=r'URDF joint "bc" <mimic joint="ab">: ignored, a fixed '
+                                         "joint has no coordinate"):
+        got = load_urdf(tagged, parent="world")
+    assert got == load_urdf(_robot(*parts, _joint("bc", "b", "c", "fixed")), parent="world")
+
+
+@pytest.mark.parametrize("urdf, warned", [
+    ("robots/tiago_description/robots/tiago.urdf", {"base_antenna_left_link",
+                                                     "base_antenna_right_link"}),
+    ("robots/talos_data/robots/talos_left_arm.urdf", {"gripper_left_inner_double_joint"}),
+])
+def test_published_robots_refused_before_now_import(urdf, warned):
+    """TIAGo (two 1 mg antennas with indefinite inertias) and Talos (<mimic> on fixed gripper
+    joints) were refused as shipped; Pinocchio loads them, and so does smic, saying what it
+    repaired or ignored."""
+    from smic_codegen.urdf import UrdfWarning, package_file
+
+    pytest.importorskip("pinocchio")
+    path = package_file("example-robot-data", urdf)
+    with pytest.warns(UrdfWarning) as record:
+        joints, _ = load_urdf(path, parent="world")
+    said = " ".join(str(w.message) for w in record)
+    assert all(name in said for name in warned) and joints
