@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from importlib import metadata
 from pathlib import Path
@@ -469,3 +470,60 @@ def test_roles_limits_list_only_the_given_keys():
     assert set(lim) == {c for c in spec.coordinates[3:]}
     assert lim["elbow_joint"] == {"coordinate": "elbow_joint", "lower": -3.14159265359,
                                   "upper": 3.14159265359, "velocity": 3.15, "effort": 150.0}
+
+
+# --- 5. an arm by its chain: TIAGo and Talos as shipped -------------------------------------------
+
+def _held_values(model, text, coordinates):
+    """Pinocchio's joints that are no smic coordinate, at smic's held values: 0 clipped into
+    the URDF range, a mimic follower at ``multiplier * leader + offset``."""
+    mimic = {j.get("name"): (m.get("joint"), float(m.get("multiplier", 1)),
+                             float(m.get("offset", 0)))
+             for j in ET.fromstring(text).iter("joint") for m in j.findall("mimic")
+             if j.get("type") != "fixed"}
+    value = {}
+    for jid in range(1, model.njoints):
+        name = model.names[jid]
+        if name in coordinates or model.joints[jid].nq != 1:
+            continue
+        i = model.joints[jid].idx_q
+        value[name] = min(max(0.0, model.lowerPositionLimit[i]), model.upperPositionLimit[i])
+    for name, (leader, a, b) in mimic.items():
+        if name in value and leader in value:
+            value[name] = a * value[leader] + b
+    return value
+
+
+@pytest.mark.parametrize("urdf, chain, arm_joints", [
+    ("robots/tiago_description/robots/tiago.urdf", ("base_footprint", "arm_tool_link"),
+     ["torso_lift_joint"] + [f"arm_{k}_joint" for k in range(1, 8)]),
+    ("robots/talos_data/robots/talos_reduced.urdf", ("base_link", "arm_left_7_link"),
+     ["torso_1_joint", "torso_2_joint"] + [f"arm_left_{k}_joint" for k in range(1, 8)]),
+])
+def test_an_arm_by_its_chain_matches_pinocchio(urdf, chain, arm_joints, rng):
+    """``chain = [base link, tip link]``: the joints on the path are the arm's, the others
+    (TIAGo's wheels, head and hand; Talos' legs, head, other arm, grippers) held; M, nle and G
+    equal Pinocchio's reduced model at the same held values."""
+    from smic_codegen.urdf import UrdfWarning
+
+    base = _spec(UR5)
+    arm = dataclasses.replace(base.arms[0], urdf=urdf, chain=chain)
+    with pytest.warns(UrdfWarning):  # TIAGo's antennas, Talos' fixed gripper mimics
+        spec = dataclasses.replace(base, arms=(arm,), end_effector=dataclasses.replace(
+            base.end_effector, link=chain[1]))
+    warnings.simplefilter("ignore", UrdfWarning)  # said once above (pytest restores filters)
+    smic = _Smic(spec)
+    assert list(spec.coordinates[-len(arm_joints):]) == arm_joints
+    assert len(spec.coordinates) == len(base.coordinates) - 6 + len(arm_joints)  # UR5: 6
+    text = Path(package_file(arm.package, arm.urdf)).read_text()
+    model = _pin_model(spec, urdf_text=text)
+    held = _held_values(model, text, spec.coordinates)
+    q_ref = pin.neutral(model)
+    for name, v in held.items():
+        q_ref[model.joints[model.getJointId(name)].idx_q] = v
+    ids = [model.getJointId(n) for n in held] + [
+        jid for jid in range(1, model.njoints) if model.joints[jid].nq != 1
+        and model.names[jid] not in spec.coordinates]  # continuous joints off the chain: 0
+    reduced = pin.buildReducedModel(model, ids, q_ref)
+    # TIAGo's 1 mg antennas are point masses in smic (their +-3.5e-8 kg m^2 are not in M)
+    assert _check_dynamics(smic, reduced, rng) < (1e-7 if "tiago" in urdf else TOL)

@@ -205,7 +205,8 @@ def read_arm(arm, path: str) -> tuple[list, list, list, dict]:
         imp = import_urdf(source, parent=arm.parent, origin=arm.origin, rpy=arm.rpy,
                           prefix=arm.prefix, base_dir=arm.base_dir, lock=arm.lock.as_dict(),
                           parameters=arm.parameters.as_dict(),
-                          balance_inertia=bool(arm.balance_inertia))
+                          balance_inertia=bool(arm.balance_inertia), chain=arm.chain,
+                          hold=arm.hold.as_dict())
     except SpecError as exc:
         raise SpecError(f"{path}: {exc}") from None
     except (OSError, ValueError) as exc:

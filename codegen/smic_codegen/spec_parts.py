@@ -402,6 +402,12 @@ class ArmSpec:
     balance_inertia : bool or None
         True: repair link inertias whose principal moments break the triangle inequality
         (``urdf.import_urdf``); left out (None) or false: refuse them.
+    chain : tuple of 2 str or None
+        ``(base link, tip link)`` of the URDF: the moving joints on the path between them are
+        the arm's; every other moving joint is held (``hold``, else 0 clipped into its range).
+        None: every moving joint not in ``lock`` is the arm's.
+    hold : Table
+        URDF joint name -> value [m or rad] of a joint off the ``chain``.
     base_dir : str or None
         Directory ``urdf`` is resolved against (not part of the description's content).
     """
@@ -416,6 +422,8 @@ class ArmSpec:
     lock: Table = Table()
     parameters: Table = Table()
     balance_inertia: bool | None = None  # None, not False: the content key of older arms stays
+    chain: tuple | None = None
+    hold: Table = Table()
     base_dir: str | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
@@ -428,6 +436,11 @@ class ArmSpec:
         elif isinstance(self.lock, dict):
             set_field(self, "lock", Table((k, float(v) if is_number(v) else 0.0 if v is None else v)
                                           for k, v in self.lock.items()))
+        if isinstance(self.chain, list):
+            set_field(self, "chain", tuple(self.chain))
+        if isinstance(self.hold, dict):
+            set_field(self, "hold", Table((k, float(v) if is_number(v) else v)
+                                          for k, v in self.hold.items()))
         if isinstance(self.parameters, dict):
             set_field(self, "parameters", Table(
                 (k, tuple(v) if isinstance(v, list) else v) for k, v in self.parameters.items()))

@@ -402,7 +402,50 @@ def _read(source, base_dir):
     return root
 
 
-def _parse(source, base_dir, lock=None, balance=False):
+def _chain_lock(joints: list, parent_of: dict, chain, hold, lock) -> dict:
+    """``lock`` extended by ``chain = (base link, tip link)``: every moving joint off the path
+    from the base link to the tip link is held, at ``hold[joint]`` where given, else at 0
+    clipped into its URDF range; a mimic follower is left to follow its leader."""
+    by_child = {j.child: j for j in joints}
+    base, tip = chain
+    links = set(parent_of) | {j.parent for j in joints}
+    for what, link in (("base", base), ("tip", tip)):
+        if link not in links:
+            raise UrdfError(f"arms.chain: {what} link {link!r} is not a link of the URDF"
+                            f"{suggest(link, sorted(links))}")
+    path, cur = [], tip
+    while cur != base:
+        if cur not in by_child:
+            raise UrdfError(f"arms.chain: the tip link {tip!r} is not below the base link "
+                            f"{base!r} (its root path: {' <- '.join(_root_path(by_child, tip))})")
+        path.append(by_child[cur].name)
+        cur = by_child[cur].parent
+    on_chain = set(path)
+    moving = {j.name: j for j in joints if j.type != "fixed"}
+    for name in hold:
+        if name not in moving:
+            raise UrdfError(f"arms.hold: {name!r} is not a moving joint of the URDF"
+                            f"{suggest(name, sorted(moving))}")
+        if name in on_chain:
+            raise UrdfError(f"arms.hold.{name}: the joint is on the chain {base!r} -> {tip!r} "
+                            "(a coordinate of the arm); lock it with arms.lock instead")
+    out = dict(lock)
+    for name, j in moving.items():
+        if name in on_chain or name in out or j.mimic is not None:
+            continue
+        lo, hi = j.limits.get("lower", -math.inf), j.limits.get("upper", math.inf)
+        out[name] = float(hold[name]) if name in hold else min(max(0.0, lo), hi)
+    return out
+
+
+def _root_path(by_child: dict, link: str) -> list:
+    path = [link]
+    while path[-1] in by_child:
+        path.append(by_child[path[-1]].parent)
+    return path
+
+
+def _parse(source, base_dir, lock=None, balance=False, chain=None, hold=None):
     """Links (by name, document order), joints (document order) and the root link.
 
     ``lock`` (URDF joint name -> value or None for 0) turns those joints into fixed ones at the
@@ -437,7 +480,10 @@ def _parse(source, base_dir, lock=None, balance=False):
                         "be one tree with one root link")
     if not roots:
         raise UrdfError("URDF <robot>: no root link (every link is a child: a kinematic loop)")
-    _resolve(joints, dict(lock or {}))
+    lock = dict(lock or {})
+    if chain is not None:
+        lock = _chain_lock(joints, parent_of, chain, dict(hold or {}), lock)
+    _resolve(joints, lock)
     return links, joints, roots[0]
 
 
@@ -645,9 +691,10 @@ def _is_identity(R) -> bool:
     return bool(np.array_equal(R, np.eye(3)))
 
 
-def _prepare(source, parent, origin, rpy, prefix, base_dir, lock=None, balance=False):
+def _prepare(source, parent, origin, rpy, prefix, base_dir, lock=None, balance=False,
+             chain=None, hold=None):
     origin, rpy = _check_mount(parent, origin, rpy, prefix)
-    links, joints, root = _parse(source, base_dir, lock, balance)
+    links, joints, root = _parse(source, base_dir, lock, balance, chain, hold)
     moving, frames = _walk(links, joints, root, parent, rpy_matrix(rpy))
     return origin, links, moving, frames
 
@@ -732,7 +779,8 @@ class UrdfImport:
 
 
 def import_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
-                base_dir=None, lock=None, parameters=None, balance_inertia=False) -> UrdfImport:
+                base_dir=None, lock=None, parameters=None, balance_inertia=False, chain=None,
+                hold=None) -> UrdfImport:
     """Import a URDF arm: joints, bodies, the link parameters and the link frames.
 
     Parameters
@@ -754,6 +802,12 @@ def import_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
         Repair a link inertia whose principal moments ``A <= B <= C`` break the triangle
         inequality ``A + B >= C`` (beyond :data:`TRIANGLE_RTOL`): raise ``A`` and ``B``
         equally until ``A + B = C``, principal axes kept.  Default: refuse it.
+    chain : (str, str), optional
+        ``(base link, tip link)``: the moving joints on the path between them are the arm's;
+        every other moving joint is held (added to ``lock``) at ``hold[joint]`` where given,
+        else at 0 clipped into its URDF range.  A mimic follower follows its leader.
+    hold : dict, optional
+        URDF joint name -> value [m or rad] of a joint off the chain.
 
     Returns
     -------
@@ -766,7 +820,7 @@ def import_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
         the URDF range, a follower locked without its leader) or ``parameters`` entry.
     """
     origin, links, moving, frames = _prepare(source, parent, origin, rpy, prefix, base_dir, lock,
-                                             balance_inertia)
+                                             balance_inertia, chain, hold)
     param_fields = _check_parameters(parameters, links, prefix)
     joints = []
     for (j, axis, p, R, jparent, root_level) in moving:
@@ -840,7 +894,7 @@ def _inertia_terms(R, a: int, b: int, stem: str) -> list:
 
 
 def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
-              base_dir=None, lock=None, balance_inertia=False):
+              base_dir=None, lock=None, balance_inertia=False, chain=None, hold=None):
     """Import a URDF arm as smic joint and body dicts, mounted on a frame of the description.
 
     Parameters
@@ -863,6 +917,9 @@ def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), pr
         Joints to fix, as for :func:`import_urdf`.
     balance_inertia : bool, optional
         Repair inertias that break the triangle inequality, as for :func:`import_urdf`.
+    chain, hold : optional
+        The arm as the path between two links, the other joints held, as for
+        :func:`import_urdf`.
 
     Returns
     -------
@@ -887,12 +944,13 @@ def load_urdf(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), pr
         message names the URDF element and attribute (or the ``arms.`` field) and the value.
     """
     imp = import_urdf(source, parent=parent, origin=origin, rpy=rpy, prefix=prefix,
-                      base_dir=base_dir, lock=lock, balance_inertia=balance_inertia)
+                      base_dir=base_dir, lock=lock, balance_inertia=balance_inertia,
+                      chain=chain, hold=hold)
     return imp.joints, imp.bodies
 
 
 def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), prefix="",
-                base_dir=None, lock=None, balance_inertia=False):
+                base_dir=None, lock=None, balance_inertia=False, chain=None, hold=None):
     """Where every URDF link frame sits in the smic joint frames of :func:`load_urdf`.
 
     A point ``x`` given in link ``L``'s URDF frame is ``origin + rotation @ x`` in the smic
@@ -900,8 +958,8 @@ def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
 
     Parameters
     ----------
-    source, parent, origin, rpy, prefix, base_dir, lock, balance_inertia
-        As for :func:`load_urdf` (the same mount gives the same frames).
+    source, parent, origin, rpy, prefix, base_dir, lock, balance_inertia, chain, hold
+        As for :func:`import_urdf` (the same mount gives the same frames).
 
     Returns
     -------
@@ -910,4 +968,5 @@ def link_frames(source, *, parent, origin=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), 
         mount frame if the mount origin has them), "rotation": 3x3 nested list}}``.
     """
     return import_urdf(source, parent=parent, origin=origin, rpy=rpy, prefix=prefix,
-                       base_dir=base_dir, lock=lock, balance_inertia=balance_inertia).frames
+                       base_dir=base_dir, lock=lock, balance_inertia=balance_inertia,
+                       chain=chain, hold=hold).frames

@@ -363,6 +363,16 @@ class _Validator:
             if not isinstance(a.lock, Table):
                 fail(f"{path}.lock", a.lock, "expected a list of URDF joint names (locked at 0) "
                                              "or a table {<joint> = <value>}")
+            if a.chain is not None and not (isinstance(a.chain, tuple) and len(a.chain) == 2
+                                            and all(isinstance(x, str) for x in a.chain)):
+                fail(f"{path}.chain", a.chain, 'expected ["<base link>", "<tip link>"]')
+            if not isinstance(a.hold, Table) or not all(
+                    is_number(v) and math.isfinite(float(v)) for _, v in a.hold):
+                fail(f"{path}.hold", a.hold, "expected a table {<joint> = <value>} of finite "
+                                             "numbers [m or rad]")
+            if a.hold and a.chain is None:
+                fail(f"{path}.hold", a.hold.as_dict(), "hold goes with chain (the joints off "
+                                                       "the chain); without it use lock")
             if not isinstance(a.parameters, Table):
                 fail(f"{path}.parameters", a.parameters, 'expected a table {"<link>" = ["mass", '
                                                          '"com", "inertia"]}')

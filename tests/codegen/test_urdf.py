@@ -680,3 +680,25 @@ def test_published_robots_refused_before_now_import(urdf, warned):
         joints, _ = load_urdf(path, parent="world")
     said = " ".join(str(w.message) for w in record)
     assert all(name in said for name in warned) and joints
+
+
+def test_an_arm_by_chain_holds_the_other_joints():
+    """``chain``: the path's joints are the arm's; the branch is held at ``hold`` (else 0
+    clipped into its range), exactly as an explicit ``lock``."""
+    text = _robot(A, B, C, LINK.format(n="d"),
+                  _joint("ab", "a", "b"), _joint("bc", "b", "c"),
+                  _joint("bd", "b", "d", inner='<axis xyz="0 0 1"/><limit lower="0.2" '
+                                               'upper="1"/>'))
+    joints, bodies = load_urdf(text, parent="world", chain=("a", "c"))
+    assert [j["name"] for j in joints] == ["ab", "bc"]
+    assert (joints, bodies) == load_urdf(text, parent="world", lock={"bd": 0.2})  # clipped
+    held = load_urdf(text, parent="world", chain=("a", "c"), hold={"bd": 0.7})
+    assert held == load_urdf(text, parent="world", lock={"bd": 0.7})
+    for chain, hold, fragment in [
+            (("a", "x"), {}, "arms.chain: tip link 'x' is not a link of the URDF"),
+            (("c", "a"), {}, "the tip link 'a' is not below the base link 'c'"),
+            (("a", "c"), {"bc": 0.1}, "arms.hold.bc: the joint is on the chain"),
+            (("a", "c"), {"zz": 0.1}, "arms.hold: 'zz' is not a moving joint")]:
+        with pytest.raises(UrdfError, match=None) as exc:
+            load_urdf(text, parent="world", chain=chain, hold=hold)
+        assert fragment in str(exc.value)
