@@ -30,7 +30,11 @@ def test_the_force_asked_for_is_the_force_that_settles(scenario, force):
     r = _quiet_run(cfg)
     m = smic.analyze(r)
     assert m["F_final"] == pytest.approx(force, rel=0.02)
-    assert not hard_failures(evaluate_on(r, metrics=m))  # the paper's table still holds
+    crit = evaluate_on(r, metrics=m)
+    assert not hard_failures(crit)  # the paper's table still holds
+    if scenario == "model1-wall":  # "max F_n <= 2 F_d": the run's F_d, not the paper's
+        (c4b,) = [c for c in crit if c.id == "C1-4b"]
+        assert c4b.limit == pytest.approx(2 * force) and f"{2 * force:g} N" in c4b.criterion
     # the reference stopped at the contact set point: force / K_w behind the surface
     surf = cfg.environment.surface
     row = ("x_e", "y_e")[normal_row]
