@@ -527,3 +527,18 @@ def test_an_arm_by_its_chain_matches_pinocchio(urdf, chain, arm_joints, rng):
     reduced = pin.buildReducedModel(model, ids, q_ref)
     # TIAGo's 1 mg antennas are point masses in smic (their +-3.5e-8 kg m^2 are not in M)
     assert _check_dynamics(smic, reduced, rng) < (1e-7 if "tiago" in urdf else TOL)
+
+
+def test_an_arm_by_its_chain_ends_in_its_tip_link_by_default():
+    from smic_codegen.urdf import UrdfWarning
+
+    base = _spec(UR5)
+    arm = dataclasses.replace(base.arms[0], urdf="robots/tiago_description/robots/tiago.urdf",
+                              chain=("base_footprint", "arm_tool_link"))
+    with pytest.warns(UrdfWarning):
+        spec = dataclasses.replace(base, arms=(arm,), end_effector=None)
+    assert spec.end_effector.link == "arm_tool_link"
+    with pytest.warns(UrdfWarning):  # the same frame as naming the link
+        named = dataclasses.replace(base, arms=(arm,), end_effector=dataclasses.replace(
+            base.end_effector, link="arm_tool_link"))
+    assert spec.end_effector_frame == named.end_effector_frame

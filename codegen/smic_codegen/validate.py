@@ -10,6 +10,7 @@ is allowed.  No CasADi.
 
 from __future__ import annotations
 
+import dataclasses
 import keyword
 import math
 import re
@@ -543,8 +544,17 @@ class _Validator:
 
     def _end_effector(self, joints):
         e = self.s.end_effector
+        tips = [a.prefix + a.chain[1] for a in self.s.arms
+                if isinstance(a, ArmSpec) and isinstance(a.chain, tuple) and len(a.chain) == 2]
+        if tips and (e is None or (isinstance(e, EndEffectorSpec) and e.joint is None
+                                   and e.link is None)):
+            # an arm given by its chain: the end effector defaults to the chain's tip link
+            e = EndEffectorSpec(link=tips[-1]) if e is None else dataclasses.replace(
+                e, link=tips[-1])
+            set_field(self.s, "end_effector", e)
         if e is None:
-            raise SpecError("end_effector: missing ([end_effector] joint = ..., point = [...])")
+            raise SpecError("end_effector: missing ([end_effector] joint = ..., point = [...], "
+                            "or link = ...; an arm given by its chain defaults to its tip link)")
         self._inst("end_effector", e, EndEffectorSpec)
         jn = [j.name for j in joints]
         if (e.joint is None) == (e.link is None):
