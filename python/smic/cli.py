@@ -252,8 +252,11 @@ def _write_run_files(out: Path, cfg, model, r) -> list[str]:
 def cmd_animate(args) -> int:
     from .plotting.animate import animate
 
-    path = animate(args.folder, args.out, exaggeration=args.exaggeration, frames=args.frames,
-                   png_frames=args.png)
+    try:
+        path = animate(args.folder, args.out, exaggeration=args.exaggeration,
+                       frames=args.frames, png_frames=args.png, progress=not args.no_progress)
+    except (FileNotFoundError, ValueError) as exc:  # their messages say what to do
+        raise UsageError(str(exc).removeprefix("smic animate: ")) from None
     print(f"smic animate: wrote {path}")
     return 0
 
@@ -500,6 +503,8 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--frames", type=int, default=80, help="number of frames (default 80)")
     pa.add_argument("--png", type=int, action="append", default=[], metavar="I",
                     help="also save frame I as DIR/frame_I.png (repeatable)")
+    pa.add_argument("--no-progress", action="store_true",
+                    help="no progress bar (there is none either when stderr is no terminal)")
     pa.set_defaults(fn=cmd_animate)
     ps = sub.add_parser("sweep", help="run a parameter sweep (SWEEP.toml: base config + "
                         "[sweep] table); write Parquet and plots")

@@ -10,6 +10,7 @@ draws a run folder written by ``smic run``.
 from __future__ import annotations
 
 import csv
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -83,8 +84,23 @@ def skeleton(model: Model, q, params, exaggeration: float = 1.0, q_ref=None):
     return pts, ee3
 
 
+def _progress(n: int, enabled: bool):
+    """A ``progress_callback(i, n)`` for ``Animation.save``: a tqdm bar (or a counter line) on
+    stderr when it is a terminal and ``enabled``, else None."""
+    if not enabled or not sys.stderr.isatty():
+        return None, lambda: None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # tqdm comes with the sweep extras: a plain counter instead
+        def tick(i, total):
+            print(f"\rsmic animate: frame {i + 1}/{total}", end="", file=sys.stderr, flush=True)
+        return tick, lambda: print(file=sys.stderr)
+    bar = tqdm(total=n, desc="smic animate", unit="frame", file=sys.stderr)
+    return (lambda i, total: bar.update(i + 1 - bar.n)), bar.close
+
+
 def animate(folder, out=None, *, exaggeration: float = 20.0, fps: int = 20, frames: int = 80,
-            png_frames=()):
+            png_frames=(), progress: bool = True):
     """Write a 3-D animation of the run in ``folder`` (GIF by Pillow, or MP4 with ffmpeg).
 
     Parameters
@@ -96,10 +112,19 @@ def animate(folder, out=None, *, exaggeration: float = 20.0, fps: int = 20, fram
     fps, frames : int     frame rate and number of frames (evenly spaced in time)
     png_frames : iterable of int
         Frame indices also saved as ``folder/frame_<i>.png`` (to look at them).
+    progress : bool
+        A progress bar on stderr while the frames are drawn (only when it is a terminal).
 
     Returns
     -------
     Path
+
+    Raises
+    ------
+    FileNotFoundError
+        ``folder`` is no run folder (no ``config.toml`` or ``trajectory.csv``).
+    ValueError
+        A bad ``out`` suffix or ``exaggeration``, or ``.mp4`` without ffmpeg on PATH.
     """
     import matplotlib
 
@@ -115,6 +140,10 @@ def animate(folder, out=None, *, exaggeration: float = 20.0, fps: int = 20, fram
     out = Path(out) if out else folder / "animation.gif"
     if out.suffix not in (".gif", ".mp4"):
         raise ValueError(f"smic animate: {out}: the output must end in .gif or .mp4")
+    if out.suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
+        raise ValueError(f"smic animate: {out}: an .mp4 needs ffmpeg on PATH, which is not "
+                         "there; write a .gif (the default), or install ffmpeg (Debian: "
+                         "apt-get install ffmpeg)")
     cfg, t, q, force = read_run(folder)
     model = get_model(cfg.model)
     idx = np.unique(np.linspace(0, len(t) - 1, max(2, frames)).round().astype(int))
@@ -171,7 +200,9 @@ def animate(folder, out=None, *, exaggeration: float = 20.0, fps: int = 20, fram
     anim = animation.FuncAnimation(fig, draw, frames=len(shots), blit=False)
     writer = animation.PillowWriter(fps=fps) if out.suffix == ".gif" else animation.FFMpegWriter(
         fps=fps)
+    tick, done = _progress(len(shots), progress)
     with atomic_path(out) as tmp:  # the writers want a file name; a kill leaves no half GIF
-        anim.save(tmp, writer=writer)
+        anim.save(tmp, writer=writer, progress_callback=tick)
+    done()
     plt.close(fig)
     return out
