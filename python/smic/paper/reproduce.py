@@ -200,9 +200,13 @@ def run(out, *, quick: bool = False, animate: bool = False, progress=None) -> di
 
     def add(section, crits):
         sections.append((section, crits))
-        if progress is not None:
-            failed = sum(1 for c in crits if c.hard and not c.passed)
-            progress(f"{section}: {len(crits)} claims, {failed} HARD not met")
+        if progress is not None:  # how many gate: a run with no HARD row is no pass
+            hard = [c for c in crits if c.hard]
+            soft = [c for c in crits if not c.hard and c.passed is not None]
+            progress(f"{section}: {len(crits)} claims; HARD {len(hard)} "
+                     f"({sum(1 for c in hard if not c.passed)} not met), SOFT {len(soft)} "
+                     f"({sum(1 for c in soft if not c.passed)} not met), reported "
+                     f"{len(crits) - len(hard) - len(soft)}")
 
     # --- the paper's scenarios -------------------------------------------------------------
     results = {}
