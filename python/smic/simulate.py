@@ -339,21 +339,33 @@ def surface_offset(cfg: Config, pe0) -> float:
     return surf.offset + (float(np.array(surf.normal) @ pe0) if surf.origin == "initial" else 0.0)
 
 
+def _normal_row(model: Model, n) -> tuple[int, int] | None:
+    """``(row, axis)`` when the surface normal ``n`` lies along one end-effector axis and
+    exactly one task row takes a force along it, that row being the axis itself (its force
+    map row a unit vector); else None (an oblique surface, or several rows)."""
+    fmap = np.array(model.force_map)
+    rows = [i for i in range(model.m) if fmap[i] @ n != 0.0]
+    axes = np.flatnonzero(n)
+    if len(rows) != 1 or len(axes) != 1 or not np.array_equal(
+            np.abs(fmap[rows[0]]), np.eye(len(n))[axes[0]]):
+        return None
+    return rows[0], int(axes[0])
+
+
 def force_set_point(model: Model, cfg: Config, pe0) -> tuple[int, float]:
     """``(row, target)``: the task row that takes ``task.force`` and the stop of its reference
     at the contact set point ``n . p = offset + force / K_w`` (an axis-aligned surface)."""
     surf = cfg.environment.surface
     n = np.array(surf.normal)
     fmap = np.array(model.force_map)
-    rows = [i for i in range(model.m) if np.any(fmap[i] @ n != 0.0)]
-    axes = np.flatnonzero(n)
-    if len(rows) != 1 or len(axes) != 1 or not np.array_equal(
-            np.abs(fmap[rows[0]]), np.eye(len(n))[axes[0]]):
+    found = _normal_row(model, n)
+    if found is None:
+        rows = [i for i in range(model.m) if fmap[i] @ n != 0.0]
         raise ConfigError(
             f"task.force: the surface normal {list(surf.normal)} is not along the axis of one "
             f"task row (rows taking a force: {[model.task_rows[i] for i in rows]}); give "
             "task.F_d and each row's reference stop instead")
-    k, a = rows[0], int(axes[0])
+    k, a = found
     depth = cfg.task.force / surf.stiffness
     # the row's value is fmap[k, a] * p_a, and n_a p_a = offset + depth on the set point
     return k, float(fmap[k, a] * (surface_offset(cfg, pe0) + depth) / n[a])
@@ -368,14 +380,14 @@ def force_mismatch(model: Model, cfg: Config, meta: Mapping) -> str | None:
     if cfg.task.force is not None or not surf.enabled or surf.stiffness <= 0:
         return None
     n, fmap = np.array(surf.normal), np.array(model.force_map)
+    found = _normal_row(model, n)
     rows = [i for i in range(model.m) if cfg.task.F_d[i] != 0.0]
-    axes = np.flatnonzero(n)
-    if len(rows) != 1 or len(axes) != 1 or fmap[rows[0]] @ n == 0.0:
+    if found is None or rows != [found[0]]:
         return None  # an oblique surface or several force rows: no one-row prediction
-    k, a = rows[0], int(axes[0])
+    k, a = found
     stop = meta.get(f"reference_stop.{model.task_rows[k]}")
     K_m, K_f = np.array(c.K_m, dtype=float), np.array(c.K_f, dtype=float)
-    if stop is None or fmap[k, a] == 0.0 or K_m.ndim != 2:
+    if stop is None or K_m.ndim != 2:
         return None
     K_w, offset = float(surf.stiffness), float(meta["surface_position"])
     force = cfg.task.F_d[k] / float(fmap[k] @ n)  # along the normal, positive pressing
